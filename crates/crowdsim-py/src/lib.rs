@@ -1,0 +1,1 @@
+// bindings: see issue 3

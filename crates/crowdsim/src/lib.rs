@@ -1,0 +1,24 @@
+//! crowdsim: a crowd-navigation simulator.
+//!
+//! * [`orca`]: a faithful port of the RVO2 library's ORCA (agents, obstacles,
+//!   linear programs) and an RVO2-like simulator type.
+//! * The episode layer: scenarios, robot kinematics, swept collisions,
+//!   rewards, observations, batched parallel rollout and one-step lookahead.
+//!
+//! Pure Rust, no Python types: the PyO3 bindings live in `crates/crowdsim-py`.
+
+pub mod orca;
+
+pub mod config;
+pub mod error;
+pub mod scenario;
+pub mod robot;
+pub mod collision;
+pub mod reward;
+pub mod observation;
+pub mod episode;
+pub mod batch;
+pub mod lookahead;
+
+pub use nalgebra::Vector2;
+pub type Vec2 = Vector2<f64>;
