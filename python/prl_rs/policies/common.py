@@ -1,0 +1,54 @@
+"""Small building blocks shared by the value networks."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+def mlp(input_dim: int, dims: Sequence[int], last_relu: bool = False) -> nn.Sequential:
+    """Linear layers of the given widths with ReLU between them (CrowdNav's ``mlp``)."""
+    if not dims:
+        raise ValueError("an MLP needs at least one layer")
+    layers: list[nn.Module] = []
+    prev = input_dim
+    for i, width in enumerate(dims):
+        layers.append(nn.Linear(prev, int(width)))
+        if i < len(dims) - 1 or last_relu:
+            layers.append(nn.ReLU())
+        prev = int(width)
+    return nn.Sequential(*layers)
+
+
+class ValueNetwork(nn.Module):
+    """Interface of every value network.
+
+    ``history`` is the number of frames a state holds (1 for the single-frame
+    baselines). ``forward(features)`` takes pair features of shape
+    (B, history, H, 13) and returns values (B,).
+    ``value_candidates(history_feats, candidate_feats)`` scores A candidate next
+    frames per env: history_feats (N, history-1, H, 13) are the frames every
+    candidate shares, candidate_feats (N, A, H, 13); it returns (N, A). The
+    default concatenates and calls ``forward``; P-RL overrides it to reuse the
+    shared frames' work.
+    """
+
+    history: int = 1
+
+    def value_candidates(self, history_feats: torch.Tensor, cand: torch.Tensor) -> torch.Tensor:
+        n, a = cand.shape[:2]
+        if self.history == 1:
+            return self.forward(cand.reshape(n * a, 1, *cand.shape[2:])).reshape(n, a)
+        hist = history_feats[:, None].expand(n, a, *history_feats.shape[1:])
+        seq = torch.cat([hist, cand[:, :, None]], dim=2)
+        return self.forward(seq.reshape(n * a, *seq.shape[2:])).reshape(n, a)
+
+
+def last_frame(features: torch.Tensor) -> torch.Tensor:
+    """(B, k, H, F) -> (B, H, F): the newest frame (single-frame networks use only it)."""
+    if features.dim() != 4:
+        shape = tuple(features.shape)
+        raise ValueError(f"features must be (batch, frames, humans, 13), got {shape}")
+    return features[:, -1]

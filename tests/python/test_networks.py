@@ -1,0 +1,142 @@
+"""Unit tests of the state transform and the four value networks."""
+
+import math
+
+import pytest
+import torch
+
+from prl_rs.policies.networks import POLICIES, make_network
+from prl_rs.policies.prl import PRL
+from prl_rs.policies.state import PAIR_FEATURES, transform
+
+torch.manual_seed(0)
+
+
+def raw_state(batch=3, humans=5, observability="partial", seed=0):
+    g = torch.Generator().manual_seed(seed)
+    robot = torch.randn(batch, 9, generator=g)
+    robot[:, 7] = 0.3
+    robot[:, 8] = 1.0
+    d = 4 if observability == "partial" else 5
+    hum = torch.randn(batch, humans, d, generator=g) * 2
+    hum[..., -1] = 0.3
+    return robot, hum
+
+
+def feats(batch=3, k=1, humans=5, seed=0):
+    robot, hum = raw_state(batch * k, humans, seed=seed)
+    return transform(robot, hum).reshape(batch, k, humans, PAIR_FEATURES)
+
+
+def test_transform_matches_crowdnav_rotate():
+    # Robot at (1, 1) heading to goal (1, 5): the goal direction is +y (90°).
+    robot = torch.tensor([[1.0, 1.0, 0.5, 0.2, 0.0, 1.0, 5.0, 0.3, 1.0]])
+    hum = torch.tensor([[[3.0, 1.0, 0.3, -0.4, 0.25]]])
+    f = transform(robot, hum, "full", holonomic=True)[0, 0]
+    expect = [4.0, 1.0, 0.0, 0.3, 0.2, -0.5, 0.0, -2.0, -0.4, -0.3, 0.25, 2.0, 0.55]
+    assert torch.allclose(f, torch.tensor(expect), atol=1e-6)
+    # Partial: orientation 0 (facing +x) is -90° in the robot frame.
+    hp = torch.tensor([[[3.0, 1.0, 0.0, 0.25]]])
+    fp = transform(robot, hp, "partial", holonomic=True)[0, 0]
+    assert torch.allclose(fp[8:10], torch.tensor([0.0, -1.0]), atol=1e-6)
+    # Unicycle keeps the robot heading relative to the goal direction.
+    fu = transform(robot, hum, "full", holonomic=False)[0, 0]
+    assert math.isclose(fu[2].item(), -math.pi / 2, abs_tol=1e-6)
+
+
+def test_transform_rejects_wrong_columns():
+    robot, hum = raw_state(observability="full")
+    with pytest.raises(ValueError, match="partial observability needs 4"):
+        transform(robot, hum, "partial")
+    with pytest.raises(ValueError, match="observability"):
+        transform(robot, hum, "none")
+
+
+def test_partial_features_carry_no_velocity():
+    # Partial raw human states hold no velocity, and the robot's own velocity
+    # never leaks into the human part; changing the humans' (hidden) velocity
+    # means changing only the full-observation columns, which partial drops.
+    robot, full = raw_state(observability="full")
+    partial = torch.cat([full[..., :2], torch.zeros_like(full[..., :1]), full[..., 4:]], dim=-1)
+    f1 = transform(robot, partial, "partial")
+    full2 = full.clone()
+    full2[..., 2:4] += 3.0
+    partial2 = torch.cat([full2[..., :2], torch.zeros_like(full2[..., :1]), full2[..., 4:]], -1)
+    assert torch.equal(f1, transform(robot, partial2, "partial"))
+    # Full observability does see the change.
+    assert not torch.equal(transform(robot, full, "full"), transform(robot, full2, "full"))
+
+
+def net(policy):
+    return make_network(policy, {"history": 4} if policy == "prl" else {})
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+def test_output_shape_and_gradients(policy):
+    model = net(policy)
+    x = feats(batch=6, k=model.history)
+    v = model(x)
+    assert v.shape == (6,)
+    v.sum().backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+
+
+@pytest.mark.parametrize("policy", ["cadrl", "sarl", "prl"])
+def test_permutation_invariance(policy):
+    model = net(policy)
+    x = feats(batch=4, k=model.history)
+    perm = torch.tensor([3, 0, 4, 1, 2])
+    assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
+
+
+def test_lstm_rl_sorts_by_distance():
+    # Sorting makes the input order irrelevant, but the values depend on the
+    # distance order (not a symmetric function of the humans).
+    model = net("lstm_rl")
+    x = feats(batch=4)
+    perm = torch.tensor([3, 0, 4, 1, 2])
+    assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
+    moved = x.clone()
+    moved[:, :, 0, 11] = 100.0  # same features, but human 0 now read first
+    assert not torch.allclose(model(moved), model(x))
+
+
+def test_prl_candidates_match_full_forward():
+    model = PRL(history=4)
+    hist = feats(batch=3, k=3, seed=1)
+    cand = feats(batch=3 * 7, k=1, seed=2).reshape(3, 7, 5, PAIR_FEATURES)
+    fast = model.value_candidates(hist, cand)
+    weights = model.last_attention
+    seq = torch.cat([hist[:, None].expand(3, 7, 3, 5, PAIR_FEATURES), cand[:, :, None]], 2)
+    slow = model(seq.reshape(21, 4, 5, PAIR_FEATURES)).reshape(3, 7)
+    assert torch.allclose(fast, slow, atol=1e-5)
+    assert weights.shape == (3, 7, 4)
+    assert torch.allclose(weights.sum(-1), torch.ones(3, 7), atol=1e-5)
+    assert torch.allclose(weights.reshape(21, 4), model.last_attention, atol=1e-5)
+
+
+@pytest.mark.parametrize("policy", ["cadrl", "lstm_rl", "sarl"])
+def test_single_frame_candidates_match_forward(policy):
+    model = net(policy)
+    cand = feats(batch=10, seed=3).reshape(2, 5, 5, PAIR_FEATURES)
+    fast = model.value_candidates(cand[:, :0], cand)
+    slow = model(cand.reshape(10, 1, 5, PAIR_FEATURES)).reshape(2, 5)
+    assert torch.allclose(fast, slow, atol=1e-6)
+
+
+def test_prl_history_one():
+    model = PRL(history=1, pooling="mean")
+    cand = feats(batch=6, seed=4).reshape(2, 3, 5, PAIR_FEATURES)
+    fast = model.value_candidates(cand[:, :0, :, :], cand)
+    slow = model(cand.reshape(6, 1, 5, PAIR_FEATURES)).reshape(2, 3)
+    assert torch.allclose(fast, slow, atol=1e-6)
+
+
+def test_bad_network_settings():
+    with pytest.raises(ValueError, match="policy must be one of"):
+        make_network("dqn")
+    with pytest.raises(ValueError, match="pooling"):
+        make_network("prl", {"pooling": "max"})
+    with pytest.raises(ValueError, match=r"\[sarl\]"):
+        make_network("sarl", {"width": 3})
