@@ -1,0 +1,272 @@
+"""``python -m prl_rs.evaluate``: test tables, animations and the Table 1 comparison.
+
+Examples::
+
+    python -m prl_rs.evaluate --run runs/prl-quick          # 500 test cases
+    python -m prl_rs.evaluate --run runs/a --run runs/b     # mean ± std over runs
+    python -m prl_rs.evaluate --policy orca --observability full
+    python -m prl_rs.evaluate --run runs/prl --num-humans 10 --out runs/prl/eval-h10
+    python -m prl_rs.evaluate --run runs/prl --render 3 --out case3.gif
+    python -m prl_rs.evaluate --compare runs/cadrl runs/sarl runs/prl
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+
+from prl_rs.evaluate import compare as cmp
+from prl_rs.evaluate import report
+from prl_rs.evaluate.baselines import BACKENDS, BASELINES, DEFAULT_SAFETY_SPACE, make_baseline
+from prl_rs.evaluate.config import (
+    METHOD_NAMES,
+    apply_overrides,
+    env_config_of_run,
+    gamma_of_run,
+    policy_of_run,
+    read_run_config,
+    resolve_env_config,
+)
+from prl_rs.evaluate.evaluation import evaluate_policy, gather, run_name
+from prl_rs.evaluate.metrics import EVENT_NAMES
+from prl_rs.evaluate.runner import DEFAULT_CASES, DEFAULT_GAMMA, TEST_SEED_OFFSET, case_seeds
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m prl_rs.evaluate",
+        description="Evaluate navigation policies on the fixed test cases (case i = seed "
+        f"{TEST_SEED_OFFSET} + i, as CrowdNav), render episodes, compare with the paper.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("Examples::", 1)[1],
+    )
+    what = p.add_argument_group("what to evaluate (one of)")
+    what.add_argument("--run", action="append", type=Path, default=[], metavar="DIR",
+                      help="training run dir (agent via prl_rs.policies.load_agent, env config "
+                      "from DIR/config.toml); repeat to aggregate runs (mean ± std)")
+    what.add_argument("--policy", choices=sorted(BASELINES),
+                      help="non-learned baseline robot instead of a run")
+    what.add_argument("--compare", nargs="+", type=Path, metavar="DIR",
+                      help="print Table 1 from eval output dirs or run dirs (their eval/)")
+
+    cases = p.add_argument_group("test cases")
+    cases.add_argument("--cases", type=int, default=DEFAULT_CASES,
+                       help=f"number of test cases (default {DEFAULT_CASES})")
+    cases.add_argument("--offset", type=int, default=0,
+                       help="first case index (case i uses seed 1000 + i)")
+    cases.add_argument("--seeds", type=str, default=None,
+                       help="explicit comma-separated seed list (overrides --cases/--offset)")
+
+    env = p.add_argument_group("environment overrides (generalisation tests)")
+    env.add_argument("--scenario", choices=["circle_crossing", "square_crossing", "mixed"])
+    env.add_argument("--num-humans", type=int)
+    env.add_argument("--observability", choices=["partial", "full"])
+    env.add_argument("--robot-visible", action=argparse.BooleanOptionalAction, default=None,
+                     help="humans avoid the robot (--no-robot-visible: they ignore it)")
+    env.add_argument("--kinematics", choices=["holonomic", "unicycle"])
+    env.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="any env config field, value in TOML syntax (repeatable)")
+
+    base = p.add_argument_group("baselines")
+    base.add_argument("--safety-space", type=float, default=DEFAULT_SAFETY_SPACE,
+                      help="ORCA robot safety space in m (default 0: CrowdNav's test setting)")
+    base.add_argument("--orca-velocities", choices=["auto", "observed", "finite_difference"],
+                      default="auto", help="how ORCA gets human velocities: auto = observed "
+                      "(oracle) under full observability, finite differences under partial")
+    base.add_argument("--orca-backend", choices=BACKENDS, default="env",
+                      help="env: the simulator's batched ORCA; rvo2: Python over prl_rs.rvo2")
+
+    out = p.add_argument_group("output")
+    out.add_argument("--out", type=Path, default=None,
+                     help="output dir (default RUN/eval or runs/eval-POLICY); with --render "
+                     "the animation file (.gif, or .mp4 with ffmpeg)")
+    out.add_argument("--label", default=None, help="name shown in tables")
+    out.add_argument("--gamma", type=float, default=None,
+                     help=f"discount of the reported return (default: the run's, else "
+                     f"{DEFAULT_GAMMA})")
+    out.add_argument("--render", type=int, default=None, metavar="CASE",
+                     help="animate test case CASE (seed 1000 + CASE) instead of a table")
+    out.add_argument("--fps", type=float, default=None, help="animation frames per second "
+                     "(default real time, 1/time_step)")
+    out.add_argument("--trajectory-png", type=str, default=None, metavar="CASES",
+                     help="also write trajectory PNGs of these comma-separated cases")
+    out.add_argument("--chunk", type=int, default=None,
+                     help="episodes per batch (default all cases in one batch)")
+    out.add_argument("--threads", type=int, default=0, help="simulator threads (0 = all)")
+    return p
+
+
+def _int_list(text: str, name: str) -> list[int]:
+    try:
+        vals = [int(x) for x in text.replace(" ", "").split(",") if x]
+    except ValueError:
+        raise ValueError(f"{name} must be a comma-separated list of integers, got {text!r}") \
+            from None
+    if not vals or min(vals) < 0:
+        raise ValueError(f"{name} must list non-negative integers, got {text!r}")
+    return vals
+
+
+def _seeds(args) -> list[int]:
+    if args.seeds is not None:
+        return _int_list(args.seeds, "--seeds")
+    return case_seeds(args.cases, args.offset)
+
+
+class _Source:
+    """One thing to evaluate: a run dir or a baseline, with its env config."""
+
+    def __init__(self, name: str, source: str, method: str, base_config: dict[str, Any],
+                 gamma: float, make_policy):
+        self.name, self.source, self.method = name, source, method
+        self.base_config, self.gamma, self.make_policy = base_config, gamma, make_policy
+
+
+def _sources(args) -> list[_Source]:
+    if args.run and args.policy:
+        raise ValueError("give either --run or --policy, not both")
+    if not args.run and not args.policy:
+        raise ValueError("nothing to evaluate: give --run DIR, --policy NAME or --compare DIRS")
+    out = []
+    if args.policy:
+        gamma = DEFAULT_GAMMA if args.gamma is None else args.gamma
+
+        def make(cfg, name=args.policy):
+            return make_baseline(name, cfg, **({} if name == "straight" else {
+                "safety_space": args.safety_space, "velocities": args.orca_velocities,
+                "backend": args.orca_backend}))
+
+        out.append(_Source(args.policy, f"baseline:{args.policy}",
+                           METHOD_NAMES[args.policy], {}, gamma, make))
+        return out
+    for run_dir in args.run:
+        run_cfg = read_run_config(run_dir)
+        gamma = gamma_of_run(run_cfg, DEFAULT_GAMMA) if args.gamma is None else args.gamma
+        policy = policy_of_run(run_cfg)
+
+        def make(cfg, run_dir=run_dir):
+            from prl_rs.policies import load_agent
+
+            return load_agent(run_dir)
+
+        out.append(_Source(run_name(run_dir), str(run_dir), METHOD_NAMES.get(policy, policy or
+                           run_name(run_dir)), env_config_of_run(run_cfg), gamma, make))
+    return out
+
+
+def _config_for(src: _Source, args) -> dict[str, Any]:
+    return resolve_env_config(apply_overrides(src.base_config, args))
+
+
+def _default_out(args, sources: list[_Source]) -> Path:
+    if args.run:
+        if len(args.run) == 1:
+            return Path(args.run[0]) / "eval"
+        return Path(args.run[0]).parent / ("eval-" + "+".join(s.name for s in sources))
+    return Path("runs") / f"eval-{args.policy}"
+
+
+def cmd_compare(args, console: Console) -> int:
+    rows = cmp.comparison_rows(cmp.load_results(args.compare))
+    cmp.print_comparison(rows, console)
+    out = args.out or Path("runs") / "compare"
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / "table1.md"
+    md.write_text(cmp.to_markdown(rows))
+    console.print(f"wrote {md}")
+    return 0
+
+
+def cmd_render(args, console: Console) -> int:
+    from prl_rs.evaluate import render
+
+    sources = _sources(args)
+    if len(sources) != 1:
+        raise ValueError("--render takes one --run or --policy")
+    src = sources[0]
+    seed = TEST_SEED_OFFSET + args.render
+    if args.render < 0:
+        raise ValueError(f"--render case must be non-negative, got {args.render}")
+    cfg = _config_for(src, args)
+    out = args.out or _default_out(args, sources) / f"case{args.render:04d}.gif"
+    if out.suffix == "":
+        out = out / f"case{args.render:04d}.gif"
+    if out.suffix.lower() not in (".gif", ".mp4"):
+        raise ValueError(f"--out for --render must end in .gif or .mp4, got {out}")
+    render._writer(out, 1.0)  # fail fast (e.g. .mp4 without ffmpeg) before simulating
+    _, traces = evaluate_policy(src.make_policy(cfg), cfg, [seed], name=src.name,
+                                  source=src.source, gamma=src.gamma, num_threads=args.threads,
+                                  trace_seeds=[seed])
+    trace = traces[seed]
+    label = args.label or src.method
+    render.animate(trace, out, label=label, fps=args.fps)
+    png = render.trajectory_png(trace, out.with_suffix(".png"), label=label)
+    console.print(f"case {args.render} (seed {seed}): {len(trace.robot)} frames, "
+                  f"{EVENT_NAMES.get(trace.event, trace.event)}; wrote {out} "
+                  f"and {png}")
+    return 0
+
+
+def cmd_evaluate(args, console: Console) -> int:
+    sources = _sources(args)
+    seeds = _seeds(args)
+    traj_cases = _int_list(args.trajectory_png, "--trajectory-png") if args.trajectory_png \
+        else []
+    traj_seeds = [TEST_SEED_OFFSET + c for c in traj_cases]
+    out = args.out or _default_out(args, sources)
+    runs, cfg = [], None
+    for src in sources:
+        cfg_i = _config_for(src, args)
+        if cfg is not None and cfg_i != cfg:
+            raise ValueError(f"runs to aggregate must share one env config; {src.source} differs")
+        cfg = cfg_i
+        missing = [s for s in traj_seeds if s not in seeds]
+        if missing:
+            raise ValueError(f"--trajectory-png cases {[s - TEST_SEED_OFFSET for s in missing]} "
+                             "are not among the evaluated cases")
+        with console.status(f"evaluating {src.name} on {len(seeds)} cases"):
+            run, traces = evaluate_policy(src.make_policy(cfg), cfg, seeds, name=src.name,
+                                          source=src.source, gamma=src.gamma, chunk=args.chunk,
+                                          num_threads=args.threads, trace_seeds=traj_seeds)
+        runs.append(run)
+        if traces:
+            from prl_rs.evaluate import render
+
+            for seed, tr in traces.items():
+                stem = f"traj-{src.name}-case{seed - TEST_SEED_OFFSET:04d}.png"
+                render.trajectory_png(tr, out / "trajectories" / stem, label=src.method)
+    gammas = {s.gamma for s in sources}
+    label = args.label or sources[0].method
+    extra = {"policy_args": {"safety_space": args.safety_space,
+                             "orca_velocities": args.orca_velocities}} if args.policy == "orca" \
+        else {}
+    result = gather(runs, label=label, method=sources[0].method, config=cfg, seeds=seeds,
+                    gamma=gammas.pop() if len(gammas) == 1 else None, extra=extra)
+    report.print_result(result, console)
+    paths = report.write_outputs(result, out)
+    console.print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    console = Console()
+    try:
+        if args.compare:
+            if args.run or args.policy:
+                raise ValueError("--compare takes eval/run dirs only; drop --run/--policy")
+            return cmd_compare(args, console)
+        if args.render is not None:
+            return cmd_render(args, console)
+        return cmd_evaluate(args, console)
+    except (ValueError, TypeError, FileNotFoundError, RuntimeError) as e:
+        console.print(f"[red]error:[/red] {e}")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

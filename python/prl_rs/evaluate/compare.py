@@ -1,0 +1,112 @@
+"""The paper's Table 1 (Method, Success rate, Collision rate, Navigation time)
+with our numbers beside the paper's reported ones."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from prl_rs.evaluate.metrics import aggregate_runs
+
+# Reported in the P-RL paper, Table 1 (500 random tests, partial observability).
+# Reference values from the paper, not results of this project.
+PAPER_TABLE1 = {
+    "CADRL": (0.10, 0.00, 15.80),
+    "LSTM-RL": (0.71, 0.06, 13.01),
+    "SARL": (0.79, 0.16, 12.45),
+    "P-RL": (0.90, 0.05, 12.21),
+}
+COLUMNS = (("success_rate", "Success rate"), ("collision_rate", "Collision rate"),
+           ("nav_time_mean", "Navigation time"))
+
+
+def find_metrics(path: Path) -> Path:
+    """metrics.json of an eval output dir, or of a run dir's eval/ subdir."""
+    path = Path(path)
+    for cand in (path, path / "metrics.json", path / "eval" / "metrics.json"):
+        if cand.is_file():
+            return cand
+    raise FileNotFoundError(
+        f"{path}: no metrics.json here or in {path / 'eval'}; evaluate it first "
+        f"(python -m prl_rs.evaluate --run {path})"
+    )
+
+
+def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
+    """Per-run metrics grouped by method, in first-seen order."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for p in paths:
+        f = find_metrics(p)
+        result = json.loads(f.read_text())
+        if "runs" not in result:
+            raise ValueError(f"{f}: not a prl_rs.evaluate metrics.json (no 'runs')")
+        method = result.get("method") or result.get("label") or Path(p).name
+        groups.setdefault(method, []).extend(r["metrics"] for r in result["runs"])
+    return groups
+
+
+def _num(x: Any) -> float:
+    return math.nan if x is None else float(x)
+
+
+def comparison_rows(groups: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    rows = []
+    for method, runs in groups.items():
+        clean = [{k: _num(m.get(k)) for k, _ in COLUMNS} for m in runs]
+        agg = aggregate_runs(clean)
+        rows.append({"method": method, "runs": len(runs),
+                     "ours": {k: agg[k] for k, _ in COLUMNS},
+                     "paper": PAPER_TABLE1.get(method)})
+    return rows
+
+
+def _ours(a: dict[str, float], key: str, runs: int) -> str:
+    digits = 2
+    if math.isnan(a["mean"]):
+        return "-"
+    s = f"{a['mean']:.{digits}f}"
+    return s + (f" ± {a['std']:.{digits}f}" if runs > 1 else "")
+
+
+def _paper(row: dict[str, Any], i: int) -> str:
+    return "-" if row["paper"] is None else f"{row['paper'][i]:.2f}"
+
+
+def table_cells(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    header = ["Method"]
+    for _, label in COLUMNS:
+        header += [f"{label} (ours)", f"{label} (paper)"]
+    body = []
+    for row in rows:
+        name = row["method"] + (f" ({row['runs']} runs)" if row["runs"] > 1 else "")
+        cells = [name]
+        for i, (key, _) in enumerate(COLUMNS):
+            cells += [_ours(row["ours"][key], key, row["runs"]), _paper(row, i)]
+        body.append(cells)
+    return header, body
+
+
+def to_markdown(rows: list[dict[str, Any]]) -> str:
+    header, body = table_cells(rows)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    note = ("\n(paper) = figures reported in the P-RL paper's Table 1, for reference only; "
+            "(ours) = this project's evaluation, mean ± std across runs where several.\n")
+    return "\n".join(lines) + "\n" + note
+
+
+def print_comparison(rows: list[dict[str, Any]], console: Console | None = None) -> None:
+    header, body = table_cells(rows)
+    table = Table(title="Table 1: ours beside the paper's reported figures")
+    for i, h in enumerate(header):
+        table.add_column(h, justify="left" if i == 0 else "right",
+                         style="dim" if "(paper)" in h else None)
+    for r in body:
+        table.add_row(*r)
+    (console or Console()).print(table)
