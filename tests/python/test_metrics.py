@@ -41,7 +41,7 @@ def test_wilson_edges_exact_and_symmetric():
 
 @pytest.mark.parametrize(("k", "n"), [(0, 0), (-1, 10), (11, 10)])
 def test_wilson_rejects_bad_counts(k, n):
-    with pytest.raises(ValueError, match="n|successes"):
+    with pytest.raises(ValueError, match=r"^(n|successes) must"):
         wilson_interval(k, n)
 
 

@@ -111,6 +111,13 @@ def trajectory_png(trace: Trace, path: Path, label: str | None = None,
     return path
 
 
+def _frame_labels(width: int) -> list[str]:
+    # P-RL's k frames: the k-1 newest observed ones (t-k+2 .. t) and the chosen
+    # action's predicted next frame (t+1), oldest first.
+    labels = [f"t-{width - 2 - i}" if i < width - 2 else "t" for i in range(width - 1)]
+    return [*labels, "t+1"]
+
+
 def _writer(path: Path, fps: float):
     suffix = path.suffix.lower()
     if suffix == ".gif":
@@ -162,10 +169,9 @@ def animate(trace: Trace, path: Path, label: str | None = None, fps: float | Non
             bars = inset.bar(range(width), np.zeros(width), color="tab:blue")
             inset.set_ylim(0, 1)
             inset.set_xticks(range(width))
-            inset.set_xticklabels([f"t-{width - 1 - i}" if i < width - 1 else "t"
-                                   for i in range(width)], fontsize=6)
+            inset.set_xticklabels(_frame_labels(width), fontsize=6)
             inset.tick_params(axis="y", labelsize=6)
-            inset.set_title("attention over frames", fontsize=7)
+            inset.set_title("attention over frames (t+1: predicted)", fontsize=7)
 
         def draw(f: int):
             lo = max(0, f - trail) if trail > 0 else 0

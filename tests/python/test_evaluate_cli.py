@@ -1,0 +1,277 @@
+"""The evaluation runner, reports, Table 1 comparison and the CLI end to end.
+
+The runner's bookkeeping is checked against a scripted fake batch env with
+known answers; the CLI runs for real on the Rust simulator (a few cases)."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from prl_rs import _crowdsim
+from prl_rs.evaluate import compare as cmp
+from prl_rs.evaluate import report
+from prl_rs.evaluate.cli import main
+from prl_rs.evaluate.evaluation import evaluate_policy, gather
+from prl_rs.evaluate.runner import case_seeds, run_cases
+
+DT = 0.25
+GAMMA = 0.9
+
+needs_env = pytest.mark.skipif(not hasattr(_crowdsim, "BatchEnv"),
+                               reason="extension built without BatchEnv")
+
+
+def script(seed):
+    """Fake episode of a seed: length, final event, per-step dmin."""
+    length = seed % 4 + 2
+    event = 1 + seed % 3
+    dmin = [0.1 if t % 2 else 0.5 for t in range(length)]
+    return length, event, dmin
+
+
+class FakeBatch:
+    """Robot walks +y by 0.25 per step whatever the action; episodes end as scripted;
+    ended envs are frozen (no autoreset), as docs/interfaces.md specifies."""
+
+    def __init__(self, config, n, threads):
+        self.n = n
+
+    def reset(self, seeds):
+        self.seeds = [int(s) for s in seeds]
+        self.t = np.zeros(self.n, dtype=int)
+        self.alive = np.ones(self.n, dtype=bool)
+        self.pos = np.tile([0.0, -4.0], (self.n, 1))
+        self._rew = np.zeros(self.n)
+        self._ev = np.zeros(self.n, dtype=np.uint8)
+        self._dmin = np.full(self.n, np.inf)
+
+    def step_continuous(self, actions):
+        assert actions.shape == (self.n, 2)
+        self._rew[:] = 0.0
+        for i, s in enumerate(self.seeds):
+            if not self.alive[i]:
+                continue
+            length, event, dmin = script(s)
+            t = self.t[i]
+            self.pos[i, 1] += 0.25
+            self._dmin[i] = dmin[t]
+            self.t[i] += 1
+            if self.t[i] == length:
+                self._ev[i] = event
+                self._rew[i] = {1: 1.0, 2: -0.25, 3: 0.0}[event]
+                self.alive[i] = False
+            else:
+                self._rew[i] = -0.05 if dmin[t] < 0.2 else 0.0
+
+    def robot_obs(self):
+        o = np.zeros((self.n, 9))
+        o[:, :2] = self.pos
+        o[:, 5:7] = [0.0, 4.0]
+        o[:, 7] = 0.3
+        o[:, 8] = 1.0
+        return o
+
+    def human_obs(self):
+        return np.zeros((self.n, 1, 4))
+
+    def reward(self):
+        return self._rew.copy()
+
+    def event(self):
+        return self._ev.copy()
+
+    def dmin(self):
+        return self._dmin.copy()
+
+
+class StillPolicy:
+    def __init__(self):
+        self.calls = 0
+
+    def reset(self, n):
+        self.n = n
+
+    def act(self, env, obs):
+        self.calls += 1
+        assert obs["robot"].shape == (self.n, 9)
+        return np.zeros((self.n, 2))
+
+
+def expected(seed):
+    length, event, dmin = script(seed)
+    rewards = [(-0.05 if d < 0.2 else 0.0) for d in dmin[:-1]]
+    rewards.append({1: 1.0, 2: -0.25, 3: 0.0}[event])
+    ret = sum(GAMMA ** (t * DT * 1.0) * r for t, r in enumerate(rewards))
+    danger = [d for d in dmin[:-1] if d < 0.2]
+    return {"steps": length, "event": event, "ret": ret, "danger": len(danger),
+            "danger_sum": sum(danger), "min_sep": min(dmin)}
+
+
+def test_case_seeds_follow_crowdnav():
+    assert case_seeds(3) == [1000, 1001, 1002]
+    assert case_seeds(2, offset=10) == [1010, 1011]
+    with pytest.raises(ValueError, match="cases"):
+        case_seeds(0)
+
+
+@pytest.mark.parametrize("chunk", [None, 3])
+def test_runner_bookkeeping_against_scripted_episodes(chunk):
+    seeds = list(range(1000, 1010))
+    policy = StillPolicy()
+    records, _ = run_cases(policy, {"time_step": DT}, seeds, gamma=GAMMA, chunk=chunk,
+                           env_factory=FakeBatch)
+    assert [r["seed"] for r in records] == seeds
+    for r in records:
+        e = expected(r["seed"])
+        assert r["steps"] == e["steps"] and r["event"] == e["event"]
+        assert r["time"] == pytest.approx(e["steps"] * DT)
+        assert r["discounted_return"] == pytest.approx(e["ret"])
+        assert r["path_length"] == pytest.approx(0.25 * e["steps"])
+        assert r["danger_steps"] == e["danger"]
+        assert r["danger_dmin_sum"] == pytest.approx(e["danger_sum"])
+        assert r["min_separation"] == pytest.approx(e["min_sep"])
+    # the loop stops as soon as every env has ended
+    longest = max(script(s)[0] for s in seeds)
+    assert policy.calls == (longest if chunk is None else sum(
+        max(script(s)[0] for s in seeds[i:i + 3]) for i in range(0, 10, 3)))
+
+
+def test_runner_traces_have_steps_plus_one_frames():
+    _, traces = run_cases(StillPolicy(), {"time_step": DT}, [1001, 1003], trace_seeds=[1003],
+                          env_factory=FakeBatch)
+    tr = traces[1003]
+    assert len(tr.robot) == script(1003)[0] + 1 == len(tr.humans)
+    assert tr.event == script(1003)[1]
+    assert np.allclose(tr.robot[-1], [0.0, -4.0 + 0.25 * script(1003)[0]])
+
+
+def test_runner_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="seeds"):
+        run_cases(StillPolicy(), {}, [], env_factory=FakeBatch)
+    with pytest.raises(ValueError, match="gamma"):
+        run_cases(StillPolicy(), {}, [1], gamma=1.5, env_factory=FakeBatch)
+
+
+def _result(tmp_path, name, method, seeds):
+    run, _ = evaluate_policy(StillPolicy(), {"time_step": DT}, seeds, name=name, source="fake",
+                             gamma=GAMMA, env_factory=FakeBatch)
+    return gather([run], label=method, method=method, config={"time_step": DT}, seeds=seeds,
+                  gamma=GAMMA)
+
+
+def test_outputs_json_csv_and_aggregate(tmp_path):
+    seeds = case_seeds(12)
+    runs = []
+    for k in range(3):
+        run, _ = evaluate_policy(StillPolicy(), {"time_step": DT}, seeds[k:], name=f"s{k}",
+                                 source="fake", gamma=GAMMA, env_factory=FakeBatch)
+        runs.append(run)
+    result = gather(runs, label="P-RL", method="P-RL", config={"time_step": DT},
+                    seeds=seeds, gamma=GAMMA)
+    report.print_result(result)
+    paths = report.write_outputs(result, tmp_path)
+    data = json.loads(paths[0].read_text())
+    rates = [r["metrics"]["success_rate"] for r in data["runs"]]
+    assert data["aggregate"]["success_rate"]["mean"] == pytest.approx(np.mean(rates))
+    assert data["aggregate"]["success_rate"]["std"] == pytest.approx(np.std(rates, ddof=1))
+    assert data["runs"][0]["metrics"]["collision_seeds"] == [
+        s for s in seeds if script(s)[1] == 2]
+    with paths[1].open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["run"] for r in rows] == ["s0", "s1", "s2", "mean", "std"]
+    with paths[2].open() as f:
+        episodes = list(csv.DictReader(f))
+    assert len(episodes) == 12 + 11 + 10
+    # records are kept in memory after writing
+    assert result["runs"][0]["records"]
+
+
+def test_compare_table_has_ours_beside_the_paper(tmp_path):
+    for name, method in (("a", "P-RL"), ("b", "P-RL"), ("c", "ORCA")):
+        report.write_outputs(_result(tmp_path, name, method, case_seeds(8)), tmp_path / name)
+    rows = cmp.comparison_rows(cmp.load_results([tmp_path / "a", tmp_path / "b",
+                                                 tmp_path / "c"]))
+    assert [r["method"] for r in rows] == ["P-RL", "ORCA"]
+    assert rows[0]["runs"] == 2 and rows[0]["paper"] == (0.90, 0.05, 12.21)
+    assert rows[1]["paper"] is None
+    md = cmp.to_markdown(rows)
+    assert "| P-RL (2 runs) |" in md and "0.90" in md and "12.21" in md
+    assert "reported in the P-RL paper" in md
+    assert main(["--compare", str(tmp_path / "a"), str(tmp_path / "c"),
+                 "--out", str(tmp_path / "cmp")]) == 0
+    assert "ORCA" in (tmp_path / "cmp" / "table1.md").read_text()
+
+
+def test_compare_missing_metrics_is_a_clear_error(tmp_path, capsys):
+    assert main(["--compare", str(tmp_path)]) == 2
+    assert "metrics.json" in capsys.readouterr().out
+
+
+def test_cli_rejects_bad_input(tmp_path, capsys):
+    assert main(["--cases", "3"]) == 2
+    assert "nothing to evaluate" in capsys.readouterr().out
+    assert main(["--policy", "orca", "--run", str(tmp_path)]) == 2
+    assert main(["--policy", "orca", "--set", "oops"]) == 2
+    assert "key=value" in capsys.readouterr().out
+    assert main(["--run", str(tmp_path)]) == 2
+    assert "config.toml" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["--policy", "nonsense"])
+
+
+@needs_env
+@pytest.mark.parametrize("policy", ["orca", "straight"])
+def test_cli_baseline_end_to_end(tmp_path, policy):
+    out = tmp_path / policy
+    assert main(["--policy", policy, "--cases", "12", "--offset", "5", "--out", str(out),
+                 "--trajectory-png", "6"]) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    m = data["runs"][0]["metrics"]
+    assert m["num_cases"] == 12 and data["seeds"] == {"first": 1005, "count": 12}
+    assert m["success_count"] + m["collision_count"] + m["timeout_count"] == 12
+    assert (out / "trajectories" / f"traj-{policy}-case0006.png").is_file()
+    if m["success_count"]:
+        assert 8.0 <= m["nav_time_mean"] <= 25.0  # 8 m at <= 1 m/s
+
+
+@needs_env
+def test_runner_agrees_with_simulator_records():
+    from prl_rs.evaluate.baselines import make_baseline
+    from prl_rs.evaluate.runner import make_batch_env
+
+    seeds = case_seeds(6)
+    made = []
+
+    def factory(cfg, n, threads):
+        made.append(make_batch_env(cfg, n, threads))
+        return made[-1]
+
+    records, _ = run_cases(make_baseline("orca", {}), {}, seeds, env_factory=factory)
+    fin = made[0].take_finished()
+    by_seed = {int(s): i for i, s in enumerate(fin["seed"])}
+    assert sorted(by_seed) == seeds
+    for r in records:
+        i = by_seed[r["seed"]]
+        assert r["event"] == int(fin["event"][i])
+        assert r["steps"] == int(fin["steps"][i])
+        assert r["path_length"] == pytest.approx(float(fin["path_length"][i]), abs=1e-9)
+        if math.isfinite(fin["min_separation"][i]):
+            assert r["min_separation"] == pytest.approx(float(fin["min_separation"][i]))
+
+
+@needs_env
+def test_orca_backends_agree():
+    """The simulator's batched ORCA robot and the Python one over prl_rs.rvo2
+    give the same episodes (full observability: observed = oracle velocities)."""
+    from prl_rs.evaluate.baselines import OrcaPolicy
+
+    cfg = {"observability": "full"}
+    seeds = case_seeds(8)
+    a, _ = run_cases(OrcaPolicy(cfg, backend="env"), cfg, seeds)
+    b, _ = run_cases(OrcaPolicy(cfg, backend="rvo2"), cfg, seeds)
+    for ra, rb in zip(a, b, strict=True):
+        assert ra["event"] == rb["event"] and ra["steps"] == rb["steps"]
+        assert ra["path_length"] == pytest.approx(rb["path_length"], abs=1e-6)
