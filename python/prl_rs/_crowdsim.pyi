@@ -1,0 +1,195 @@
+"""Type stubs of the Rust extension ``prl_rs._crowdsim`` (crates/crowdsim-py).
+
+The extension only converts types and errors; the simulation lives in the
+``crowdsim`` crate. Arrays are returned as fresh numpy arrays that own their
+memory (one copy of the Rust buffer per call; lookahead and episode-record
+arrays are moved, not copied). Rust runs with the GIL released. A Rust panic
+surfaces as ``RuntimeError`` ("internal error ... please report"), never as
+``PanicException``.
+
+Layouts (docs/interfaces.md): robot rows ``[px, py, vx, vy, theta, gx, gy,
+radius, v_pref]``; human rows ``[px, py, theta, radius]`` (partial) or
+``[px, py, vx, vy, radius]`` (full); events ``0 running, 1 success,
+2 collision, 3 timeout``.
+"""
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+F64 = npt.NDArray[np.float64]
+Bool = npt.NDArray[np.bool_]
+U8 = npt.NDArray[np.uint8]
+I64 = npt.NDArray[np.int64]
+U64 = npt.NDArray[np.uint64]
+Predictor = Literal["constant_velocity", "static", "oracle"]
+
+def default_config() -> str:
+    """Every EnvConfig field with its default, as JSON."""
+
+def normalize_config(config_json: str) -> str:
+    """Parse and validate a config (JSON object, missing keys = defaults); return the full config
+    as JSON. Raises ValueError (TypeError for a wrong JSON type) naming the field."""
+
+class BatchEnv:
+    """N independent crowd-navigation episodes stepped in parallel (crowdsim::batch::BatchEnv).
+
+    ``config``: a dict of EnvConfig fields or its JSON text. ``num_threads`` 0 = all cores.
+    Results are bit-identical for any ``num_threads``. Call ``reset`` before stepping.
+    """
+
+    def __init__(
+        self, config: dict | str | None = None, num_envs: int = 1, num_threads: int = 0
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def num_humans(self) -> int: ...
+    @property
+    def human_dim(self) -> int:
+        """Columns per human: 4 (partial observability) or 5 (full)."""
+    @property
+    def num_actions(self) -> int:
+        """Size of the discrete action set (81)."""
+    @property
+    def time_step(self) -> float: ...
+    @property
+    def config_json(self) -> str:
+        """The full validated config as JSON."""
+    def discrete_actions(self) -> F64:
+        """(num_actions, 2): the discrete action set as continuous commands
+        ([vx, vy] holonomic, [v, rotation] unicycle), CrowdNav's order."""
+    def reset(self, seeds: Sequence[int] | U64 | I64) -> None:
+        """Reset every env; ``seeds`` has length num_envs (non-negative ints)."""
+    def reset_envs(self, indices: Sequence[int] | I64, seeds: Sequence[int] | U64 | I64) -> None:
+        """Reset a subset of envs (equal-length ``indices`` and ``seeds``)."""
+    def set_autoreset(self, seed_start: int, seed_stride: int) -> None:
+        """Enable same-step autoreset: an env that ends is reset in that step with the next seed
+        of its stream; its terminal observation goes to ``final_robot_obs``/``final_human_obs``."""
+    def disable_autoreset(self) -> None:
+        """Envs that end are frozen until reset (``active`` false)."""
+    def step_discrete(self, actions: npt.NDArray[np.integer]) -> None:
+        """Step every env; ``actions`` is an integer array (N,) of indices in 0..num_actions."""
+    def step_continuous(self, actions: npt.NDArray[np.floating]) -> None:
+        """Step every env; ``actions`` is a finite float array (N, 2)."""
+    def robot_obs(self) -> F64:
+        """(N, 9)."""
+    def human_obs(self) -> F64:
+        """(N, H, D)."""
+    def reward(self) -> F64:
+        """(N,) this step's reward."""
+    def event(self) -> U8:
+        """(N,) this step's event code."""
+    def terminated(self) -> Bool:
+        """(N,) success or collision this step."""
+    def truncated(self) -> Bool:
+        """(N,) timeout this step."""
+    def active(self) -> Bool:
+        """(N,) false for an env that ended and is frozen (no autoreset)."""
+    def dmin(self) -> F64:
+        """(N,) minimum robot-human separation over this step (inf without humans)."""
+    def time(self) -> F64:
+        """(N,) elapsed simulated time of each env's current episode."""
+    def final_robot_obs(self) -> F64:
+        """(N, 9) terminal robot observation of envs that ended this step (autoreset)."""
+    def final_human_obs(self) -> F64:
+        """(N, H, D) terminal human observation of envs that ended this step (autoreset)."""
+    def step_outputs(self) -> tuple[F64, F64, F64, Bool, Bool, U8, F64]:
+        """All per-step buffers at once: (robot_obs, human_obs, reward, terminated, truncated,
+        event, dmin); one call instead of seven."""
+    def take_finished(self) -> dict[str, npt.NDArray]:
+        """Records of the episodes finished since the last call, as columns of equal length:
+        env_index, seed, event, time, path_length, min_separation, discomfort_steps, steps,
+        discounted_return."""
+    def lookahead(
+        self, predictor: Predictor = "constant_velocity", candidates: F64 | None = None
+    ) -> dict[str, npt.NDArray]:
+        """One-step lookahead of every candidate action in every env without changing state.
+
+        ``candidates``: (A, 2) continuous commands, or None for the discrete set (A = num_actions).
+        Returns ``next_robot`` (N, A, 9), ``reward`` (N, A), ``done`` (N, A) bool and
+        ``humans`` (N, H, D), the predicted next human observation. ``oracle`` runs the true
+        ORCA step (reference only: it uses what the robot cannot observe)."""
+    def orca_actions(
+        self, safety_space: float = 0.15, source: Literal["oracle", "finite_difference"] = "oracle"
+    ) -> F64:
+        """(N, 2) the ORCA demonstrator's continuous command for each env's robot."""
+
+class PyRVOSimulator:
+    """Drop-in for Python-RVO2's ``rvo2.PyRVOSimulator`` (see ``prl_rs.rvo2``)."""
+
+    def __init__(
+        self,
+        timeStep: float,
+        neighborDist: float,
+        maxNeighbors: int,
+        timeHorizon: float,
+        timeHorizonObst: float,
+        radius: float,
+        maxSpeed: float,
+        velocity: tuple[float, float] = (0.0, 0.0),
+    ) -> None: ...
+    def addAgent(
+        self,
+        pos: tuple[float, float],
+        neighborDist: float | None = None,
+        maxNeighbors: int | None = None,
+        timeHorizon: float | None = None,
+        timeHorizonObst: float | None = None,
+        radius: float | None = None,
+        maxSpeed: float | None = None,
+        velocity: tuple[float, float] | None = None,
+    ) -> int: ...
+    def addObstacle(self, vertices: list[tuple[float, float]]) -> int: ...
+    def processObstacles(self) -> None: ...
+    def doStep(self) -> None: ...
+    def getGlobalTime(self) -> float: ...
+    def getTimeStep(self) -> float: ...
+    def setTimeStep(self, timeStep: float) -> None: ...
+    def getNumAgents(self) -> int: ...
+    def getNumObstacleVertices(self) -> int: ...
+    def setAgentDefaults(
+        self,
+        neighborDist: float,
+        maxNeighbors: int,
+        timeHorizon: float,
+        timeHorizonObst: float,
+        radius: float,
+        maxSpeed: float,
+        velocity: tuple[float, float] = (0.0, 0.0),
+    ) -> None: ...
+    def getAgentPosition(self, agentNo: int) -> tuple[float, float]: ...
+    def getAgentVelocity(self, agentNo: int) -> tuple[float, float]: ...
+    def getAgentPrefVelocity(self, agentNo: int) -> tuple[float, float]: ...
+    def getAgentRadius(self, agentNo: int) -> float: ...
+    def getAgentMaxSpeed(self, agentNo: int) -> float: ...
+    def getAgentNeighborDist(self, agentNo: int) -> float: ...
+    def getAgentMaxNeighbors(self, agentNo: int) -> int: ...
+    def getAgentTimeHorizon(self, agentNo: int) -> float: ...
+    def getAgentTimeHorizonObst(self, agentNo: int) -> float: ...
+    def setAgentPosition(self, agentNo: int, position: tuple[float, float]) -> None: ...
+    def setAgentVelocity(self, agentNo: int, velocity: tuple[float, float]) -> None: ...
+    def setAgentPrefVelocity(self, agentNo: int, prefVelocity: tuple[float, float]) -> None: ...
+    def setAgentRadius(self, agentNo: int, radius: float) -> None: ...
+    def setAgentMaxSpeed(self, agentNo: int, maxSpeed: float) -> None: ...
+    def setAgentNeighborDist(self, agentNo: int, neighborDist: float) -> None: ...
+    def setAgentMaxNeighbors(self, agentNo: int, maxNeighbors: int) -> None: ...
+    def setAgentTimeHorizon(self, agentNo: int, timeHorizon: float) -> None: ...
+    def setAgentTimeHorizonObst(self, agentNo: int, timeHorizonObst: float) -> None: ...
+    def getAgentNumAgentNeighbors(self, agentNo: int) -> int: ...
+    def getAgentAgentNeighbor(self, agentNo: int, neighborNo: int) -> int: ...
+    def getAgentNumObstacleNeighbors(self, agentNo: int) -> int: ...
+    def getAgentObstacleNeighbor(self, agentNo: int, neighborNo: int) -> int: ...
+    def getAgentNumORCALines(self, agentNo: int) -> int: ...
+    def getAgentORCALine(self, agentNo: int, lineNo: int) -> tuple[float, float, float, float]:
+        """(point_x, point_y, direction_x, direction_y), as Python-RVO2 returns it."""
+    def getObstacleVertex(self, vertexNo: int) -> tuple[float, float]: ...
+    def getNextObstacleVertexNo(self, vertexNo: int) -> int: ...
+    def getPrevObstacleVertexNo(self, vertexNo: int) -> int: ...
+    def queryVisibility(
+        self, point1: tuple[float, float], point2: tuple[float, float], radius: float = 0.0
+    ) -> bool: ...
