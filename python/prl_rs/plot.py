@@ -31,7 +31,7 @@ import numpy as np
 PANELS = (
     ("Success rate", ("success_rate", "success"), "success rate"),
     ("Collision rate", ("collision_rate", "collision"), "collision rate"),
-    ("Reward", ("reward", "return", "discounted_return", "total_reward"), "reward"),
+    ("Reward", ("reward", "mean_return", "mean_reward", "discounted_return"), "discounted return"),
     ("Navigation time", ("nav_time", "navigation_time", "nav_time_mean"), "time (s)"),
 )
 X_COLUMNS = ("episode", "episodes", "episode_count")

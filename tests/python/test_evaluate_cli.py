@@ -258,11 +258,13 @@ def test_runner_agrees_with_simulator_records():
         assert r["event"] == int(fin["event"][i])
         assert r["steps"] == int(fin["steps"][i])
         assert r["path_length"] == pytest.approx(float(fin["path_length"][i]), abs=1e-9)
+        assert r["discounted_return"] == pytest.approx(float(fin["discounted_return"][i]))
         if math.isfinite(fin["min_separation"][i]):
             assert r["min_separation"] == pytest.approx(float(fin["min_separation"][i]))
 
 
-@needs_env
+@pytest.mark.skipif(not hasattr(getattr(_crowdsim, "BatchEnv", None), "orca_actions"),
+                    reason="extension built without BatchEnv.orca_actions")
 def test_orca_backends_agree():
     """The simulator's batched ORCA robot and the Python one over prl_rs.rvo2
     give the same episodes (full observability: observed = oracle velocities)."""

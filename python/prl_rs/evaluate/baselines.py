@@ -21,6 +21,7 @@ Two backends compute the same thing: ``env`` calls the simulator's batched
 observed velocities under full observability, ``finite_difference``
 otherwise; fast, default), ``rvo2`` builds one ``prl_rs.rvo2`` simulator per
 episode from the observations in Python (slow; a cross-check of the first).
+``auto`` (default) uses ``env`` when the simulator has ``orca_actions``.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ ORCA_RADIUS_PAD = 0.01
 DEFAULT_SAFETY_SPACE = 0.0
 
 VELOCITY_SOURCES = ("auto", "observed", "finite_difference")
-BACKENDS = ("env", "rvo2")
+BACKENDS = ("auto", "env", "rvo2")
 
 
 def _goal_velocity(robot: np.ndarray, slow_within: float | None) -> np.ndarray:
@@ -109,7 +110,7 @@ class OrcaPolicy(_Baseline):
         config: Mapping[str, Any],
         safety_space: float = DEFAULT_SAFETY_SPACE,
         velocities: str = "auto",
-        backend: str = "env",
+        backend: str = "auto",
     ):
         super().__init__(config)
         if not (math.isfinite(safety_space) and safety_space >= 0):
@@ -178,7 +179,10 @@ class OrcaPolicy(_Baseline):
 
     def act(self, env, obs):
         robot, humans = obs["robot"], obs["humans"]
-        if self.backend == "env":
+        backend = self.backend
+        if backend == "auto":
+            backend = "env" if hasattr(env, "orca_actions") else "rvo2"
+        if backend == "env":
             source = self.velocity_source(humans)
             vel = np.asarray(env.orca_actions(
                 safety_space=self.safety_space,

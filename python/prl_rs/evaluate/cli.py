@@ -77,8 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     base.add_argument("--orca-velocities", choices=["auto", "observed", "finite_difference"],
                       default="auto", help="how ORCA gets human velocities: auto = observed "
                       "(oracle) under full observability, finite differences under partial")
-    base.add_argument("--orca-backend", choices=BACKENDS, default="env",
-                      help="env: the simulator's batched ORCA; rvo2: Python over prl_rs.rvo2")
+    base.add_argument("--orca-backend", choices=BACKENDS, default="auto",
+                      help="env: the simulator's batched ORCA; rvo2: Python over prl_rs.rvo2 "
+                      "(a cross-check); auto: env when available")
 
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=None,
@@ -86,8 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "the animation file (.gif, or .mp4 with ffmpeg)")
     out.add_argument("--label", default=None, help="name shown in tables")
     out.add_argument("--gamma", type=float, default=None,
-                     help=f"discount of the reported return (default: the run's, else "
-                     f"{DEFAULT_GAMMA})")
+                     help="discount of the reported return (default: the run's [train] gamma, "
+                     f"else the env config's, else {DEFAULT_GAMMA})")
     out.add_argument("--render", type=int, default=None, metavar="CASE",
                      help="animate test case CASE (seed 1000 + CASE) instead of a table")
     out.add_argument("--fps", type=float, default=None, help="animation frames per second "
@@ -133,7 +134,7 @@ def _sources(args) -> list[_Source]:
         raise ValueError("nothing to evaluate: give --run DIR, --policy NAME or --compare DIRS")
     out = []
     if args.policy:
-        gamma = DEFAULT_GAMMA if args.gamma is None else args.gamma
+        gamma = args.gamma  # None: the env config's gamma (resolved later)
 
         def make(cfg, name=args.policy):
             return make_baseline(name, cfg, **({} if name == "straight" else {
@@ -159,7 +160,10 @@ def _sources(args) -> list[_Source]:
 
 
 def _config_for(src: _Source, args) -> dict[str, Any]:
-    return resolve_env_config(apply_overrides(src.base_config, args))
+    cfg = resolve_env_config(apply_overrides(src.base_config, args))
+    if src.gamma is None:
+        src.gamma = float(cfg.get("gamma", DEFAULT_GAMMA))
+    return cfg
 
 
 def _default_out(args, sources: list[_Source]) -> Path:

@@ -67,13 +67,23 @@ def _find(cfg: Mapping[str, Any], key: str) -> Any:
 
 
 def gamma_of_run(run_cfg: Mapping[str, Any], default: float) -> float:
+    """The learner's discount ([train] gamma), else the env's, else default."""
+    for table in ("train", "env"):
+        t = run_cfg.get(table)
+        if isinstance(t, Mapping) and "gamma" in t:
+            return float(t["gamma"])
     g = _find(run_cfg, "gamma")
     return float(g) if g is not None else default
 
 
 def policy_of_run(run_cfg: Mapping[str, Any]) -> str | None:
-    p = _find(run_cfg, "policy")
-    return str(p) if p is not None else None
+    """The trainer writes ``[policy] name = "prl"``; accept a plain key too."""
+    p = run_cfg.get("policy")
+    if isinstance(p, Mapping):
+        p = p.get("name")
+    if p is None:
+        p = _find(run_cfg, "policy")
+    return str(p) if p is not None and not isinstance(p, Mapping) else None
 
 
 def resolve_env_config(config: Mapping[str, Any]) -> dict[str, Any]:
