@@ -99,7 +99,7 @@ def trajectory_png(trace: Trace, path: Path, label: str | None = None,
                                     alpha=alpha))
             ax.add_patch(Circle(robot[f], trace.robot_radius, fc=ROBOT_COLOR, ec="black",
                                 lw=0.8, alpha=alpha, zorder=3))
-            ax.text(robot[f, 0], robot[f, 1], f"{f * trace.time_step:.0f}", fontsize=7,
+            ax.text(robot[f, 0], robot[f, 1], f"{f * trace.time_step:g}", fontsize=7,
                     ha="center", va="center", zorder=5)
         ax.set_title(_title(trace, label), fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
