@@ -126,6 +126,29 @@ pub fn discrete_actions(
         .collect()
 }
 
+/// A finite float array of shape (A, cols) with A >= 1 (flattened row-major) and A.
+pub fn finite_float_rows(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    cols: usize,
+) -> PyResult<(Vec<f64>, usize)> {
+    let rows = match obj.cast::<PyUntypedArray>() {
+        Ok(a) if a.ndim() == 2 && a.shape()[1] == cols && a.shape()[0] >= 1 => a.shape()[0],
+        Ok(a) => {
+            return Err(PyValueError::new_err(format!(
+                "{name} must have shape (A, {cols}) with A >= 1, got {}",
+                shape_str(a.shape())
+            )))
+        }
+        Err(_) => {
+            return Err(PyTypeError::new_err(format!(
+                "{name} must be a numpy float array of shape (A, {cols})"
+            )))
+        }
+    };
+    Ok((finite_floats(obj, name, &[rows, cols])?, rows))
+}
+
 /// A finite float64 array of shape `shape`, flattened row-major.
 pub fn finite_floats(obj: &Bound<'_, PyAny>, name: &str, shape: &[usize]) -> PyResult<Vec<f64>> {
     let arr = checked_array(obj, name, shape, "floats")?;

@@ -7,12 +7,16 @@
 
 use crowdsim::batch::{BatchEnv, ROBOT_DIM};
 use crowdsim::config::EnvConfig;
+use crowdsim::lookahead::Predictor;
+use crowdsim::orca_robot::VelocitySource;
 use numpy::PyArrayDyn;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::arrays::{discrete_actions, finite_floats, owned_to_numpy, to_numpy, u64_list};
+use crate::arrays::{
+    discrete_actions, finite_float_rows, finite_floats, owned_to_numpy, to_numpy, u64_list,
+};
 use crate::errors::{config_error, crowd_error};
 use crate::guard;
 
@@ -361,6 +365,87 @@ impl PyBatchEnv {
             owned_to_numpy(py, col_f(&|r| r.discounted_return), &[k])?,
         )?;
         Ok(out)
+    }
+
+    /// One-step lookahead of every candidate in every env (state unchanged).
+    /// Returns next_robot (N, A, 9), reward (N, A), done (N, A), humans (N, H, D).
+    #[pyo3(signature = (predictor = "constant_velocity", candidates = None))]
+    fn lookahead<'py>(
+        &self,
+        py: Python<'py>,
+        predictor: &str,
+        candidates: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        self.check()?;
+        let predictor = match predictor {
+            "constant_velocity" => Predictor::ConstantVelocity,
+            "static" => Predictor::Static,
+            "oracle" => Predictor::Oracle,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "predictor must be 'constant_velocity', 'static' or 'oracle', got {other:?}"
+                )))
+            }
+        };
+        let cands = match candidates {
+            Some(c) if !c.is_none() => Some(finite_float_rows(c, "candidates", 2)?),
+            _ => None,
+        };
+        let a = cands
+            .as_ref()
+            .map_or(self.env.num_actions(), |(_, rows)| *rows);
+        let (n, [_, h, d]) = (self.n(), self.human_shape());
+        let mut robot = vec![0.0; n * a * ROBOT_DIM];
+        let mut reward = vec![0.0; n * a];
+        let mut done = vec![false; n * a];
+        let mut humans = vec![0.0; n * h * d];
+        let env = &self.env;
+        let cand_slice = cands.as_ref().map(|(v, _)| v.as_slice());
+        guard::run(py, "lookahead", || {
+            env.lookahead(
+                predictor,
+                cand_slice,
+                &mut robot,
+                &mut reward,
+                &mut done,
+                &mut humans,
+            )
+        })?
+        .map_err(|e| crowd_error(e, "candidates"))?;
+        let out = PyDict::new(py);
+        out.set_item("next_robot", owned_to_numpy(py, robot, &[n, a, ROBOT_DIM])?)?;
+        out.set_item("reward", owned_to_numpy(py, reward, &[n, a])?)?;
+        out.set_item("done", owned_to_numpy(py, done, &[n, a])?)?;
+        out.set_item("humans", owned_to_numpy(py, humans, &[n, h, d])?)?;
+        Ok(out)
+    }
+
+    /// (N, 2) world-frame velocity of each env's robot acting as an ORCA agent.
+    #[pyo3(signature = (safety_space = 0.15, source = "oracle"))]
+    fn orca_actions<'py>(
+        &self,
+        py: Python<'py>,
+        safety_space: f64,
+        source: &str,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        self.check()?;
+        let source = match source {
+            "oracle" => VelocitySource::Oracle,
+            "finite_difference" => VelocitySource::FiniteDifference,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "source must be 'oracle' or 'finite_difference', got {other:?}"
+                )))
+            }
+        };
+        let n = self.n();
+        let mut out = vec![0.0; n * 2];
+        let env = &self.env;
+        guard::run(py, "orca_actions", || {
+            env.orca_robot_actions(safety_space, source, &mut out)
+        })?
+        .map_err(|e| crowd_error(e, "safety_space"))?;
+        owned_to_numpy(py, out, &[n, 2])
     }
 
     fn __repr__(&self) -> String {
