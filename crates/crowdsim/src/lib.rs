@@ -19,6 +19,15 @@ pub mod observation;
 pub mod episode;
 pub mod batch;
 pub mod lookahead;
+pub mod orca_robot;
+
+pub use batch::BatchEnv;
+pub use config::EnvConfig;
+pub use episode::EpisodeRecord;
+pub use error::{ConfigError, CrowdError};
+pub use lookahead::Predictor;
+pub use orca_robot::VelocitySource;
+pub use reward::Event;
 
 pub use nalgebra::Vector2;
 pub type Vec2 = Vector2<f64>;

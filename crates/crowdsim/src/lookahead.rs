@@ -1,1 +1,170 @@
-//! TODO
+//! Batched one-step lookahead: for every env and every candidate action, the
+//! robot's next state and the reward it would get against a prediction of the
+//! humans' next positions.
+//!
+//! The prediction is computed once per env and reused for every candidate.
+//! The candidate's reward uses the step's own rule (`World::judge`): the swept
+//! test against the predicted human motion, success and timeout.
+//!
+//! Predictors (only `Oracle` reads hidden state):
+//! * `ConstantVelocity`: each human keeps the velocity estimated from the last
+//!   two observed frames (zero on an episode's first frame): end = 2p - p_prev.
+//! * `Static`: humans stay where they are.
+//! * `Oracle`: the true ORCA step (reference only; in partial mode this uses
+//!   velocities the robot cannot observe).
+
+use rayon::prelude::*;
+
+use crate::batch::{check_len, BatchEnv, ROBOT_DIM};
+use crate::episode::Status;
+use crate::error::CrowdError;
+use crate::observation::write_predicted;
+use crate::robot::{Command, RobotState};
+use crate::Vec2;
+
+/// How the humans' next positions are predicted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Predictor {
+    ConstantVelocity,
+    Static,
+    /// The true ORCA step: reference results only.
+    Oracle,
+}
+
+impl BatchEnv {
+    /// See the module docs. `candidates`: `None` = the 81 discrete actions,
+    /// else A x 2 continuous commands (finite; clipped like `step_continuous`).
+    /// Outputs: `out_robot` N·A·9 (robot observation after the action),
+    /// `out_reward` N·A, `out_done` N·A (the candidate would end the episode
+    /// by success or collision), `out_humans` N·H·D (predicted next human
+    /// observations; velocity columns in full mode hold the predictor's estimate).
+    pub fn lookahead(
+        &self,
+        predictor: Predictor,
+        candidates: Option<&[f64]>,
+        out_robot: &mut [f64],
+        out_reward: &mut [f64],
+        out_done: &mut [bool],
+        out_humans: &mut [f64],
+    ) -> Result<(), CrowdError> {
+        let world = &self.world;
+        let model = &world.robot_model;
+        let num_actions = match candidates {
+            None => model.discrete_commands().len(),
+            Some(c) => {
+                if c.is_empty() || c.len() % 2 != 0 {
+                    return Err(CrowdError::InvalidArgument {
+                        what: "candidates",
+                        message: format!(
+                            "expected a non-empty A x 2 array, got {} values",
+                            c.len()
+                        ),
+                    });
+                }
+                if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+                    return Err(CrowdError::NonFiniteCandidate { index: i / 2 });
+                }
+                c.len() / 2
+            }
+        };
+        let n = self.envs.len();
+        let h = world.config.num_humans;
+        let d = world.human_dim;
+        check_len("out_robot", n * num_actions * ROBOT_DIM, out_robot.len())?;
+        check_len("out_reward", n * num_actions, out_reward.len())?;
+        check_len("out_done", n * num_actions, out_done.len())?;
+        check_len("out_humans", n * h * d, out_humans.len())?;
+        if let Some(index) = self.envs.iter().position(|e| e.status == Status::NotReset) {
+            return Err(CrowdError::NotReset { index });
+        }
+        let command = |a: usize| match candidates {
+            None => model.discrete_commands()[a],
+            Some(c) => model.clip(Command {
+                a: c[2 * a],
+                b: c[2 * a + 1],
+            }),
+        };
+        let dt = world.config.time_step;
+        let observability = world.config.observability;
+
+        self.pool_install(|| {
+            (
+                self.envs.par_iter(),
+                out_robot.par_chunks_mut(num_actions * ROBOT_DIM),
+                out_reward.par_chunks_mut(num_actions),
+                out_done.par_chunks_mut(num_actions),
+                out_humans.par_chunks_mut(h * d),
+            )
+                .into_par_iter()
+                .with_min_len(4)
+                .for_each(|(env, robot_rows, rewards, dones, human_rows)| {
+                    let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
+                    let look = &mut *guard;
+                    let humans = &env.humans;
+                    // The humans' prediction: once per env.
+                    match predictor {
+                        Predictor::ConstantVelocity => {
+                            for ((v, end), (hs, prev)) in look
+                                .velocities
+                                .iter_mut()
+                                .zip(look.ends.iter_mut())
+                                .zip(humans.iter().zip(&env.prev_positions))
+                            {
+                                let step = hs.position - prev;
+                                *end = hs.position + step;
+                                *v = step / dt;
+                            }
+                        }
+                        Predictor::Static => {
+                            for ((v, end), hs) in look
+                                .velocities
+                                .iter_mut()
+                                .zip(look.ends.iter_mut())
+                                .zip(humans)
+                            {
+                                *end = hs.position;
+                                *v = Vec2::zeros();
+                            }
+                        }
+                        Predictor::Oracle => {
+                            world.human_velocities(
+                                &env.robot,
+                                humans,
+                                &mut look.agents,
+                                &mut look.orca,
+                                &mut look.velocities,
+                            );
+                            for ((end, hs), v) in
+                                look.ends.iter_mut().zip(humans).zip(&look.velocities)
+                            {
+                                *end = hs.position + v * dt;
+                            }
+                        }
+                    }
+                    for ((row, hs), (end, v)) in human_rows
+                        .chunks_exact_mut(d)
+                        .zip(humans)
+                        .zip(look.ends.iter().zip(&look.velocities))
+                    {
+                        write_predicted(observability, *end, *v, hs.theta, hs.radius, row);
+                    }
+                    let steps_after = env.steps + 1;
+                    for a in 0..num_actions {
+                        let motion = model.motion(&env.robot, command(a));
+                        let (event, reward, _, _) =
+                            world.judge(&env.robot, &motion, humans, &look.ends, steps_after);
+                        rewards[a] = reward;
+                        dones[a] = event.is_terminal();
+                        RobotState {
+                            position: motion.end,
+                            velocity: motion.velocity,
+                            theta: motion.theta,
+                            ..env.robot
+                        }
+                        .write_obs(&mut robot_rows[a * ROBOT_DIM..(a + 1) * ROBOT_DIM]);
+                    }
+                });
+        });
+        Ok(())
+    }
+}

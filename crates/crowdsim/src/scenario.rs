@@ -1,1 +1,177 @@
-//! TODO
+//! Scenario generation: where humans start and go, as CrowdNav draws them.
+//!
+//! Each episode is fully determined by (config, seed): the RNG is
+//! `rand_pcg::Pcg64::seed_from_u64(seed)` and the draw order is
+//! 1. `Mixed` only: one uniform u, circle crossing when u < mixed_circle_probability;
+//! 2. per human i = 0..n, in order:
+//!    * `randomize_attributes`: v_pref ~ U(range), then radius ~ U(range);
+//!    * circle: repeat { angle = 2π·u, nx = (u - 0.5)·v_pref, ny = (u - 0.5)·v_pref }
+//!      until accepted; start = circle_radius·(cos, sin) + (nx, ny), goal = -start;
+//!    * square: sign = -1 if u > 0.5 else 1; repeat { px = u·w/2·sign, py = (u - 0.5)·w }
+//!      until the start is accepted; repeat { gx = u·w/2·(-sign), gy = (u - 0.5)·w } until
+//!      the goal is accepted.
+//!
+//! Rejection (CrowdNav): a point closer than r_human + r_other + discomfort_dist to
+//! another agent's point (robot included) is drawn again. Circle crossing
+//! compares the start with the others' starts and goals; square crossing
+//! compares the start with their starts and the goal with their goals.
+//! Ours: a start or goal closer than r_human + discomfort_dist to an obstacle
+//! is drawn again too.
+
+use rand::Rng;
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+use crate::collision::ObstacleGeometry;
+use crate::config::{EnvConfig, Scenario};
+use crate::error::CrowdError;
+use crate::Vec2;
+
+/// Draws per human before generation gives up with an error.
+pub const MAX_PLACEMENT_ATTEMPTS: usize = 10_000;
+
+/// One human's full (hidden) state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HumanState {
+    pub position: Vec2,
+    pub velocity: Vec2,
+    pub goal: Vec2,
+    pub radius: f64,
+    pub v_pref: f64,
+    /// Body orientation: direction of the last non-zero velocity, initially facing the goal.
+    pub theta: f64,
+}
+
+/// The crossing layout actually used by an episode (resolves `Mixed`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    Circle,
+    Square,
+}
+
+struct Placed {
+    start: Vec2,
+    goal: Vec2,
+    radius: f64,
+}
+
+fn far_from(
+    p: Vec2,
+    radius: f64,
+    margin: f64,
+    others: &[Placed],
+    use_start: bool,
+    use_goal: bool,
+) -> bool {
+    others.iter().all(|o| {
+        let min_dist = radius + o.radius + margin;
+        (!use_start || (p - o.start).norm() >= min_dist)
+            && (!use_goal || (p - o.goal).norm() >= min_dist)
+    })
+}
+
+/// Draw the humans of one episode into `out` (cleared first). Returns the layout used.
+pub fn generate(
+    config: &EnvConfig,
+    obstacles: &ObstacleGeometry,
+    seed: u64,
+    out: &mut Vec<HumanState>,
+) -> Result<Layout, CrowdError> {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let layout = match config.scenario {
+        Scenario::CircleCrossing => Layout::Circle,
+        Scenario::SquareCrossing => Layout::Square,
+        Scenario::Mixed => {
+            if rng.random::<f64>() < config.mixed_circle_probability {
+                Layout::Circle
+            } else {
+                Layout::Square
+            }
+        }
+    };
+    let margin = config.discomfort_dist;
+    let mut placed: Vec<Placed> = Vec::with_capacity(config.num_humans + 1);
+    placed.push(Placed {
+        start: config.robot_start_vec(),
+        goal: config.robot_goal_vec(),
+        radius: config.robot_radius,
+    });
+    out.clear();
+    for human in 0..config.num_humans {
+        let (v_pref, radius) = if config.randomize_attributes {
+            let [vlo, vhi] = config.random_v_pref_range;
+            let [rlo, rhi] = config.random_radius_range;
+            let v = vlo + (vhi - vlo) * rng.random::<f64>();
+            let r = rlo + (rhi - rlo) * rng.random::<f64>();
+            (v, r)
+        } else {
+            (config.human_v_pref, config.human_radius)
+        };
+        let clear = |p: Vec2| obstacles.is_empty() || obstacles.clearance(p) >= radius + margin;
+        let give_up = CrowdError::ScenarioGeneration {
+            seed,
+            human,
+            attempts: MAX_PLACEMENT_ATTEMPTS,
+        };
+        let (start, goal) = match layout {
+            Layout::Circle => {
+                let mut found = None;
+                for _ in 0..MAX_PLACEMENT_ATTEMPTS {
+                    let angle = rng.random::<f64>() * std::f64::consts::TAU;
+                    let nx = (rng.random::<f64>() - 0.5) * v_pref;
+                    let ny = (rng.random::<f64>() - 0.5) * v_pref;
+                    let p = Vec2::new(
+                        config.circle_radius * angle.cos() + nx,
+                        config.circle_radius * angle.sin() + ny,
+                    );
+                    if far_from(p, radius, margin, &placed, true, true) && clear(p) && clear(-p) {
+                        found = Some((p, -p));
+                        break;
+                    }
+                }
+                found.ok_or(give_up)?
+            }
+            Layout::Square => {
+                let w = config.square_width;
+                let sign = if rng.random::<f64>() > 0.5 { -1.0 } else { 1.0 };
+                let mut start = None;
+                for _ in 0..MAX_PLACEMENT_ATTEMPTS {
+                    let px = rng.random::<f64>() * w * 0.5 * sign;
+                    let py = (rng.random::<f64>() - 0.5) * w;
+                    let p = Vec2::new(px, py);
+                    if far_from(p, radius, margin, &placed, true, false) && clear(p) {
+                        start = Some(p);
+                        break;
+                    }
+                }
+                let start = start.ok_or(give_up.clone())?;
+                let mut goal = None;
+                for _ in 0..MAX_PLACEMENT_ATTEMPTS {
+                    let gx = rng.random::<f64>() * w * 0.5 * -sign;
+                    let gy = (rng.random::<f64>() - 0.5) * w;
+                    let g = Vec2::new(gx, gy);
+                    if far_from(g, radius, margin, &placed, false, true) && clear(g) {
+                        goal = Some(g);
+                        break;
+                    }
+                }
+                (start, goal.ok_or(give_up)?)
+            }
+        };
+        let to_goal = goal - start;
+        out.push(HumanState {
+            position: start,
+            velocity: Vec2::zeros(),
+            goal,
+            radius,
+            v_pref,
+            theta: to_goal.y.atan2(to_goal.x),
+        });
+        placed.push(Placed {
+            start,
+            goal,
+            radius,
+        });
+    }
+    Ok(layout)
+}

@@ -1,0 +1,110 @@
+//! The ORCA robot: the demonstrator for imitation learning and the evaluation
+//! baseline (CrowdNav's `ORCA` robot policy).
+//!
+//! The robot becomes an ORCA agent with radius `robot_radius +
+//! orca_radius_padding + safety_space`, max speed v_pref and the humans'
+//! preferred-velocity rule toward its goal; its neighbours are the humans
+//! (radius `+ padding + safety_space`, as CrowdNav pads every agent), with
+//! the human ORCA parameters of the config, and the config's obstacles.
+//! The returned world-frame velocity is the action for holonomic robots; for
+//! unicycle robots the caller maps it to `[v, rotation]`.
+
+use rayon::prelude::*;
+
+use crate::batch::{check_len, BatchEnv};
+use crate::episode::Status;
+use crate::error::CrowdError;
+use crate::orca::{self, AgentState};
+use crate::Vec2;
+
+/// Which human velocities the ORCA robot plans with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum VelocitySource {
+    /// The humans' true velocities (CrowdNav's ORCA robot; hidden in partial mode).
+    Oracle,
+    /// Finite differences of the last two observed frames (zero on an
+    /// episode's first frame): legitimate under partial observability.
+    FiniteDifference,
+}
+
+impl BatchEnv {
+    /// The velocity each env's robot would take as an ORCA agent; `out` is N x 2
+    /// (`[vx, vy]` per env). `safety_space` >= 0 is added to every radius
+    /// (CrowdNav's imitation learning uses 0.15).
+    pub fn orca_robot_actions(
+        &self,
+        safety_space: f64,
+        source: VelocitySource,
+        out: &mut [f64],
+    ) -> Result<(), CrowdError> {
+        if !(safety_space.is_finite() && safety_space >= 0.0) {
+            return Err(CrowdError::InvalidArgument {
+                what: "safety_space",
+                message: format!("must be finite and >= 0, got {safety_space}"),
+            });
+        }
+        check_len("out", self.envs.len() * 2, out.len())?;
+        if let Some(index) = self.envs.iter().position(|e| e.status == Status::NotReset) {
+            return Err(CrowdError::NotReset { index });
+        }
+        let world = &self.world;
+        let c = &world.config;
+        let pad = c.orca_radius_padding + safety_space;
+        let dt = c.time_step;
+        let agent =
+            |position: Vec2, velocity: Vec2, pref: Vec2, radius: f64, max_speed: f64| AgentState {
+                position,
+                velocity,
+                pref_velocity: pref,
+                radius,
+                max_speed,
+                neighbor_dist: c.human_neighbor_dist,
+                max_neighbors: c.human_max_neighbors,
+                time_horizon: c.human_time_horizon,
+                time_horizon_obst: c.human_time_horizon_obst,
+            };
+        self.pool_install(|| {
+            self.envs
+                .par_iter()
+                .zip(out.par_chunks_mut(2))
+                .with_min_len(4)
+                .for_each(|(env, row)| {
+                    let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
+                    let look = &mut *guard;
+                    let r = &env.robot;
+                    look.agents.clear();
+                    look.agents.push(agent(
+                        r.position,
+                        r.velocity,
+                        world.pref_velocity(r.position, r.goal, r.v_pref),
+                        r.radius + pad,
+                        r.v_pref,
+                    ));
+                    for (h, prev) in env.humans.iter().zip(&env.prev_positions) {
+                        let velocity = match source {
+                            VelocitySource::Oracle => h.velocity,
+                            VelocitySource::FiniteDifference => (h.position - prev) / dt,
+                        };
+                        // Neighbours' preferred velocities do not enter agent 0's ORCA.
+                        look.agents.push(agent(
+                            h.position,
+                            velocity,
+                            Vec2::zeros(),
+                            h.radius + pad,
+                            r.v_pref,
+                        ));
+                    }
+                    let v = orca::compute_new_velocity(
+                        0,
+                        &look.agents,
+                        &world.obstacles,
+                        dt,
+                        &mut look.orca,
+                    );
+                    row[0] = v.x;
+                    row[1] = v.y;
+                });
+        });
+        Ok(())
+    }
+}
