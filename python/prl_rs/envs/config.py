@@ -36,13 +36,23 @@ def _plain(value: Any) -> Any:
 
 
 def config_to_json(config: dict[str, Any]) -> str:
-    """JSON text of a config dict (numpy values allowed)."""
+    """JSON text of a config dict (numpy values allowed); NaN/inf are refused by field name."""
     if not isinstance(config, dict):
         raise TypeError(f"config must be a dict, got {type(config).__name__}")
-    for key in config:
+    parts = []
+    for key, value in config.items():
         if not isinstance(key, str):
             raise TypeError(f"config keys must be strings, got {key!r}")
-    return json.dumps(config, default=_plain, allow_nan=True)
+        try:
+            parts.append(f"{json.dumps(key)}: {json.dumps(value, default=_plain, allow_nan=False)}")
+        except ValueError:
+            # JSON has no NaN/inf; say which field instead of failing in the parser.
+            raise ValueError(
+                f"invalid config field `{key}`: must be finite, got {value!r}"
+            ) from None
+        except TypeError as e:
+            raise TypeError(f"invalid config field `{key}`: {e}") from None
+    return "{" + ", ".join(parts) + "}"
 
 
 def resolve_config(config: dict[str, Any] | None = None) -> dict[str, Any]:

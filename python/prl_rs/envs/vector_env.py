@@ -107,6 +107,8 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
                 f"unknown reset options {sorted(options)}; only 'reset_mask' is accepted"
             )
         int_seed = seed if isinstance(seed, int | np.integer) else None
+        if int_seed is not None and int_seed < 0:
+            raise ValueError(f"seed must be non-negative, got {seed}")
         super().reset(seed=int_seed)
         seeds = self._episode_seeds(seed)
         if mask is not None:
