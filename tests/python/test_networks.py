@@ -140,3 +140,18 @@ def test_bad_network_settings():
         make_network("prl", {"pooling": "max"})
     with pytest.raises(ValueError, match=r"\[sarl\]"):
         make_network("sarl", {"width": 3})
+
+
+def test_mean_context_score_is_the_mlp_on_the_concatenation():
+    from prl_rs.policies.common import MeanContextScore, mlp
+
+    score = MeanContextScore(6, [8, 1])
+    full = mlp(12, [8, 1])
+    with torch.no_grad():
+        full[0].weight.copy_(torch.cat([score.first.weight, score.first_mean.weight], dim=1))
+        full[0].bias.copy_(score.first.bias)
+        full[2].weight.copy_(score.rest[0].weight)
+        full[2].bias.copy_(score.rest[0].bias)
+    x = torch.randn(3, 5, 6)
+    cat = torch.cat([x, x.mean(dim=1, keepdim=True).expand_as(x)], dim=-1)
+    assert torch.allclose(score(x), full(cat).squeeze(-1), atol=1e-6)

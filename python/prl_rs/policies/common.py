@@ -52,3 +52,28 @@ def last_frame(features: torch.Tensor) -> torch.Tensor:
         shape = tuple(features.shape)
         raise ValueError(f"features must be (batch, frames, humans, 13), got {shape}")
     return features[:, -1]
+
+
+class MeanContextScore(nn.Module):
+    """An MLP on [x_i, mean_j x_j] scoring each element (SARL's attention with the global state).
+
+    The first layer is split into W_x x_i + W_m mean(x): the same function as the
+    MLP on the concatenation, but the mean's product is computed once per set.
+    Returns scores (..., n) for x of shape (..., n, d).
+    """
+
+    def __init__(self, input_dim: int, dims: Sequence[int]):
+        super().__init__()
+        if not dims or dims[-1] != 1:
+            raise ValueError("attention dims must end with 1 (the score)")
+        width = int(dims[0])
+        self.first = nn.Linear(input_dim, width)
+        self.first_mean = nn.Linear(input_dim, width, bias=False)
+        rest = list(dims[1:])
+        self.rest = mlp(width, rest) if rest else None
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = self.first(x) + self.first_mean(x.mean(dim=-2, keepdim=True))
+        if self.rest is not None:
+            h = self.rest(torch.relu(h))
+        return h.squeeze(-1)

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from prl_rs.policies.common import ValueNetwork, mlp
+from prl_rs.policies.common import MeanContextScore, ValueNetwork, mlp
 from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES
 
 POOLINGS = ("attention", "mean")
@@ -44,15 +44,13 @@ class FrameEncoder(nn.Module):
         if pooling == "attention":
             if attention_dims[-1] != 1:
                 raise ValueError("prl.pool_attention_dims must end with 1")
-            self.score = mlp(2 * self.out_dim, attention_dims)
+            self.score = MeanContextScore(self.out_dim, attention_dims)
 
     def forward(self, pairs: torch.Tensor) -> torch.Tensor:
         emb = self.embed(pairs)
-        mean = emb.mean(dim=-2, keepdim=True)
         if self.pooling == "mean":
-            return mean.squeeze(-2)
-        scores = self.score(torch.cat([emb, mean.expand_as(emb)], dim=-1)).squeeze(-1)
-        weights = torch.softmax(scores, dim=-1)
+            return emb.mean(dim=-2)
+        weights = torch.softmax(self.score(emb), dim=-1)
         return (weights[..., None] * emb).sum(dim=-2)
 
 

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import torch
 
-from prl_rs.policies.common import ValueNetwork, last_frame, mlp
+from prl_rs.policies.common import MeanContextScore, ValueNetwork, last_frame, mlp
 from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES
 
 
@@ -24,11 +24,11 @@ class SARL(ValueNetwork):
         mlp3_dims: Sequence[int] = (150, 100, 100, 1),
     ):
         super().__init__()
-        if attention_dims[-1] != 1 or mlp3_dims[-1] != 1:
-            raise ValueError("sarl.attention_dims and sarl.mlp3_dims must end with 1")
+        if mlp3_dims[-1] != 1:
+            raise ValueError("sarl.mlp3_dims must end with 1 (the value)")
         self.mlp1 = mlp(PAIR_FEATURES, mlp1_dims, last_relu=True)
         self.mlp2 = mlp(mlp1_dims[-1], mlp2_dims)
-        self.attention = mlp(2 * mlp1_dims[-1], attention_dims)
+        self.attention = MeanContextScore(mlp1_dims[-1], attention_dims)
         self.mlp3 = mlp(ROBOT_FEATURES + mlp2_dims[-1], mlp3_dims)
         self.last_weights: torch.Tensor | None = None
 
@@ -36,9 +36,7 @@ class SARL(ValueNetwork):
         pairs = last_frame(features)  # (B, H, 13)
         emb = self.mlp1(pairs)
         feat = self.mlp2(emb)
-        glob = emb.mean(dim=1, keepdim=True).expand_as(emb)
-        scores = self.attention(torch.cat([emb, glob], dim=-1)).squeeze(-1)
-        weights = torch.softmax(scores, dim=1)
+        weights = torch.softmax(self.attention(emb), dim=1)
         self.last_weights = weights.detach()
         crowd = (weights[..., None] * feat).sum(dim=1)
         joint = torch.cat([pairs[:, 0, :ROBOT_FEATURES], crowd], dim=-1)

@@ -106,7 +106,8 @@ def transform(
     hrad = humans[..., -1]
     dist = torch.sqrt(dx * dx + dy * dy)
     rsum = hrad + rrad
-    hfeat = torch.stack([px_r, py_r, c1, c2, hrad, dist, rsum], dim=-1)
+    cols = torch.broadcast_tensors(px_r, py_r, c1, c2, hrad, dist, rsum)
+    hfeat = torch.stack(cols, dim=-1)
     lead = hfeat.shape[:-1]
     rfeat = rfeat[..., None, :].expand(*lead, ROBOT_FEATURES)
     return torch.cat([rfeat, hfeat], dim=-1)

@@ -1,0 +1,1 @@
+"""Shipped trainer configs (package data): paper.toml, quick.toml."""

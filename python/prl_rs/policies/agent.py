@@ -1,0 +1,173 @@
+"""Value-based agent: one-step lookahead over the discrete actions.
+
+For every env the simulator's batched lookahead (``env.lookahead``) gives each
+candidate action's next robot state, reward and done flag, and one predicted
+next crowd (constant-velocity predictor by default: it uses only what the
+robot observed). The value of a candidate is
+
+    reward + gamma^(dt * v_pref) * V(next joint state)     (reward only when done)
+
+CrowdNav does not mask terminal candidates (it adds the discounted value of a
+state after a collision or at the goal); we take the reward only, since no
+value follows the end of an episode. All candidates of all envs go through the
+value network in one forward pass.
+
+The agent keeps, per env, a tensor of the last ``history`` raw frames
+(robot (N, k, 9), humans (N, k, H, D)); at an episode's first frame the buffer
+is filled with copies of that frame. A candidate's state is the newest k-1
+frames plus the candidate next frame.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from prl_rs.policies.common import ValueNetwork
+from prl_rs.policies.prl import PRL
+from prl_rs.policies.state import StateTransform
+
+PREDICTORS = ("constant_velocity", "static", "oracle")
+
+
+def split_obs(env: Any, obs: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(robot (N, 9), humans (N, H, D)) from a dict/tuple observation or, if None, the env."""
+    if obs is None:
+        return np.asarray(env.robot_obs()), np.asarray(env.human_obs())
+    if isinstance(obs, dict):
+        return np.asarray(obs["robot"]), np.asarray(obs["humans"])
+    robot, humans = obs
+    return np.asarray(robot), np.asarray(humans)
+
+
+class ValueAgent:
+    """Greedy (or epsilon-greedy) lookahead agent over a value network.
+
+    Stable API (used by the evaluator):
+
+    * ``reset(num_envs)``: start new episodes in every env (clears frame history).
+    * ``reset_envs(indices)``: those envs start new episodes at the next ``act``.
+    * ``act(env, obs=None) -> np.ndarray[int64] (N,)``: push the observation
+      ``obs`` (``{"robot": (N, 9), "humans": (N, H, D)}``, a (robot, humans)
+      tuple, or None to read ``env.robot_obs()/human_obs()``) into the frame
+      history and choose an action index per env with ``env.lookahead``.
+      Call it once per step, before stepping the env. Envs reported inactive by
+      ``env.active()`` get action 0 and no network work.
+    * ``last_attention``: for P-RL, np.ndarray (N, k) of the belief module's
+      weights over the k frames (oldest first, the last one the chosen
+      action's predicted next frame) behind the latest decision (rows of
+      inactive envs are 0); None for the other policies.
+    * ``env_config``: the simulator config the network was trained with.
+    """
+
+    def __init__(
+        self,
+        network: ValueNetwork,
+        env_config: dict[str, Any],
+        gamma: float,
+        predictor: str = "constant_velocity",
+        policy: str = "",
+    ):
+        if predictor not in PREDICTORS:
+            raise ValueError(f"predictor must be one of {PREDICTORS}, got {predictor!r}")
+        self.network = network
+        self.policy = policy
+        self.env_config = dict(env_config)
+        self.gamma = float(gamma)
+        self.time_step = float(env_config.get("time_step", 0.25))
+        self.predictor = predictor
+        self.transform = StateTransform(
+            env_config.get("observability", "partial"), env_config.get("kinematics", "holonomic")
+        )
+        self.history = int(network.history)
+        self.last_attention: np.ndarray | None = None
+        self.robot_hist: torch.Tensor | None = None
+        self.human_hist: torch.Tensor | None = None
+        self._fresh = np.zeros(0, dtype=bool)
+
+    # ---- frame history -------------------------------------------------
+    def reset(self, num_envs: int) -> None:
+        self.robot_hist = None
+        self.human_hist = None
+        self._fresh = np.ones(int(num_envs), dtype=bool)
+        self.last_attention = None
+
+    def reset_envs(self, indices) -> None:
+        self._fresh[np.asarray(indices, dtype=np.int64)] = True
+
+    def observe(self, robot: np.ndarray, humans: np.ndarray) -> None:
+        """Append one observation per env to the frame history."""
+        r = torch.as_tensor(robot, dtype=torch.float32)
+        h = torch.as_tensor(humans, dtype=torch.float32)
+        n = r.shape[0]
+        if self._fresh.shape[0] != n:
+            raise ValueError(f"agent was reset for {self._fresh.shape[0]} envs, got {n} rows")
+        k = self.history
+        if self.robot_hist is None:
+            self.robot_hist = r[:, None].repeat(1, k, 1)
+            self.human_hist = h[:, None].repeat(1, k, 1, 1)
+        else:
+            self.robot_hist = torch.cat([self.robot_hist[:, 1:], r[:, None]], dim=1)
+            self.human_hist = torch.cat([self.human_hist[:, 1:], h[:, None]], dim=1)
+            fresh = torch.as_tensor(self._fresh)
+            if fresh.any():
+                self.robot_hist[fresh] = r[fresh][:, None]
+                self.human_hist[fresh] = h[fresh][:, None]
+        self._fresh[:] = False
+
+    # ---- action choice ---------------------------------------------------
+    @torch.no_grad()
+    def q_values(self, env: Any, rows: np.ndarray) -> tuple[torch.Tensor, dict]:
+        """Lookahead values (len(rows), A) for the given env rows (history already observed)."""
+        look = env.lookahead(self.predictor)
+        idx = torch.as_tensor(rows, dtype=torch.long)
+        next_robot = torch.as_tensor(look["next_robot"], dtype=torch.float32)[idx]
+        reward = torch.as_tensor(look["reward"], dtype=torch.float32)[idx]
+        done = torch.as_tensor(look["done"])[idx]
+        humans = torch.as_tensor(look["humans"], dtype=torch.float32)[idx]
+        cand = self.transform(next_robot, humans[:, None])  # (n, A, H, 13)
+        hist_r = self.robot_hist[idx, 1:]
+        hist_h = self.human_hist[idx, 1:]
+        hist = self.transform(hist_r, hist_h)  # (n, k-1, H, 13)
+        values = self.network.value_candidates(hist, cand)
+        v_pref = self.robot_hist[idx, -1, 8]
+        gbar = torch.pow(torch.tensor(self.gamma), self.time_step * v_pref)[:, None]
+        q = reward + torch.where(done, torch.zeros_like(values), gbar * values)
+        return q, look
+
+    def act(
+        self,
+        env: Any,
+        obs: Any = None,
+        epsilon: float | np.ndarray = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        robot, humans = split_obs(env, obs)
+        n = robot.shape[0]
+        if self._fresh.shape[0] != n:
+            raise ValueError(f"call reset({n}) before act: agent holds {self._fresh.shape[0]} envs")
+        self.observe(robot, humans)
+        has_active = hasattr(env, "active")
+        active = np.asarray(env.active(), dtype=bool) if has_active else np.ones(n, bool)
+        actions = np.zeros(n, dtype=np.int64)
+        if rng is not None:
+            # Drawn for every env every step, so the stream does not depend on which are active.
+            explore = rng.random(n) < np.broadcast_to(np.asarray(epsilon, dtype=np.float64), (n,))
+            random_actions = rng.integers(0, int(env.num_actions), size=n)
+        rows = np.flatnonzero(active)
+        attention = None
+        if rows.size:
+            q, _ = self.q_values(env, rows)
+            best = torch.argmax(q, dim=1).numpy()
+            actions[rows] = best
+            if rng is not None:
+                actions = np.where(explore & active, random_actions, actions)
+            weights = getattr(self.network, "last_attention", None)
+            if isinstance(self.network, PRL) and weights is not None:
+                attention = np.zeros((n, self.history), dtype=np.float32)
+                chosen = torch.as_tensor(actions[rows])
+                attention[rows] = weights[torch.arange(rows.size), chosen].numpy()
+        self.last_attention = attention
+        return actions

@@ -1,0 +1,227 @@
+"""Trainer configuration: defaults, TOML files, ``--set`` overrides, validation.
+
+A config is a dict of tables. ``[env]`` is the simulator's EnvConfig
+(docs/interfaces.md) and is validated by Rust; every other table is defined
+here by its defaults, and a key that is not in the defaults is rejected with
+its dotted name. Values must have the type of their default (an int is
+accepted where a float is expected).
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+# The paper's protocol where it speaks, CrowdNav's where it is silent
+# (docs/design.md, "Training protocol").
+DEFAULTS: dict[str, Any] = {
+    "env": {},
+    "train": {
+        "seed": 0,
+        "gamma": 0.9,
+        "parallel_envs": 32,  # episodes per synchronous rollout round
+        "train_seed_start": 2000,  # CrowdNav: training episodes use seeds 2000, 2001, ...
+        "torch_threads": 2,
+        "sim_threads": 2,
+        "bootstrap_on_timeout": False,  # CrowdNav treats a timeout as terminal
+        "checkpoint_every_rounds": 1,
+        "stop_after_rounds": 0,  # > 0: stop (with a checkpoint) after this many RL rounds
+        "progress": True,
+    },
+    "il": {
+        "episodes": 2000,  # paper (CrowdNav 3000)
+        "parallel_envs": 100,
+        "safety_space": 0.15,  # CrowdNav's ORCA demonstrator
+        "source": "oracle",  # the demonstrator sees true human velocities (CrowdNav)
+        "epochs": 50,
+        "lr": 0.01,
+        "momentum": 0.9,
+        "batch_size": 100,
+    },
+    "rl": {
+        "episodes": 4000,  # paper (CrowdNav 10000)
+        "lr": 0.001,
+        "momentum": 0.9,
+        "batch_size": 100,
+        "updates_per_episode": 50,  # CrowdNav 100; see docs/design.md
+        "replay_capacity": 100000,
+        "target_update_episodes": 50,
+        "epsilon_start": 0.5,
+        "epsilon_end": 0.01,  # paper (CrowdNav 0.1)
+        "epsilon_decay_episodes": 4000,
+        "predictor": "constant_velocity",
+    },
+    "validation": {
+        "every_episodes": 1000,
+        "episodes": 100,
+        "seed_start": 0,  # CrowdNav: validation case j uses seed j
+    },
+    "cadrl": {"mlp_dims": [150, 100, 100, 1]},
+    "lstm_rl": {"lstm_hidden": 50, "mlp_dims": [150, 100, 100, 1]},
+    "sarl": {
+        "mlp1_dims": [150, 100],
+        "mlp2_dims": [100, 50],
+        "attention_dims": [100, 100, 1],
+        "mlp3_dims": [150, 100, 100, 1],
+    },
+    "prl": {
+        "history": 4,
+        "encoder_dims": [150, 100],
+        "pooling": "attention",
+        "pool_attention_dims": [100, 1],
+        "lstm_hidden": 64,
+        "attention_dims": [64, 1],
+        "decision_dims": [150, 100, 100, 1],
+    },
+}
+
+# Settings that only steer a run, not its result: they may differ on --resume.
+RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_every_rounds"}
+
+SHIPPED = ("paper", "quick")
+PREDICTORS = ("constant_velocity", "static", "oracle")
+
+
+def _type_ok(value: Any, default: Any) -> bool:
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, int):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(default, float):
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if isinstance(default, str):
+        return isinstance(value, str)
+    if isinstance(default, list):
+        return isinstance(value, list) and all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value
+        )
+    return False
+
+
+def merge(base: dict[str, Any], update: dict[str, Any], source: str) -> dict[str, Any]:
+    """Deep-merge ``update`` into a copy of ``base``, rejecting unknown keys and bad types."""
+    out = copy.deepcopy(base)
+    for table, values in update.items():
+        if table not in DEFAULTS:
+            known = sorted(DEFAULTS)
+            raise ValueError(f"{source}: unknown config table [{table}] (known: {known})")
+        if not isinstance(values, dict):
+            raise ValueError(f"{source}: [{table}] must be a table")
+        for key, value in values.items():
+            name = f"{table}.{key}"
+            if table != "env":
+                if key not in DEFAULTS[table]:
+                    raise ValueError(f"{source}: unknown config key {name!r}")
+                default = DEFAULTS[table][key]
+                if not _type_ok(value, default):
+                    raise ValueError(
+                        f"{source}: {name} must be of type {type(default).__name__} "
+                        f"(like {default!r}), got {value!r}"
+                    )
+                if isinstance(default, float):
+                    value = float(value)
+            out[table][key] = copy.deepcopy(value)
+    return out
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: invalid TOML: {exc}") from None
+
+
+def load_named(name: str) -> tuple[dict[str, Any], str]:
+    """A shipped config by name (``paper``, ``quick``) or a TOML file path."""
+    if name in SHIPPED:
+        text = resources.files("prl_rs.configs").joinpath(f"{name}.toml").read_text()
+        return tomllib.loads(text), name
+    path = Path(name)
+    if not path.is_file():
+        raise ValueError(f"--config: {name!r} is neither a shipped config {SHIPPED} nor a file")
+    return read_toml(path), path.stem
+
+
+def parse_set(item: str) -> dict[str, Any]:
+    """``table.key=value`` (value in TOML syntax; a bare word is a string) -> nested dict."""
+    if "=" not in item:
+        raise ValueError(f"--set {item!r}: expected table.key=value")
+    name, text = item.split("=", 1)
+    parts = name.strip().split(".")
+    if len(parts) != 2 or not all(parts):
+        raise ValueError(f"--set {item!r}: the key must be table.key, e.g. rl.episodes")
+    try:
+        value = tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text.strip()
+    return {parts[0]: {parts[1]: value}}
+
+
+def validate(cfg: dict[str, Any]) -> None:
+    """Range checks that types alone do not catch; raises ValueError naming the key."""
+
+    def positive(name: str) -> None:
+        table, key = name.split(".")
+        if not cfg[table][key] > 0:
+            raise ValueError(f"{name} must be > 0, got {cfg[table][key]!r}")
+
+    def non_negative(name: str) -> None:
+        table, key = name.split(".")
+        if cfg[table][key] < 0:
+            raise ValueError(f"{name} must be >= 0, got {cfg[table][key]!r}")
+
+    for name in (
+        "train.parallel_envs", "train.torch_threads", "train.checkpoint_every_rounds",
+        "il.parallel_envs", "il.lr", "il.batch_size", "rl.lr", "rl.batch_size",
+        "rl.replay_capacity", "rl.target_update_episodes", "validation.episodes",
+        "prl.history", "prl.lstm_hidden", "lstm_rl.lstm_hidden",
+    ):
+        positive(name)
+    for name in (
+        "train.seed", "train.train_seed_start", "train.sim_threads", "train.stop_after_rounds",
+        "il.episodes", "il.epochs", "il.safety_space", "rl.episodes", "rl.updates_per_episode",
+        "rl.epsilon_decay_episodes", "validation.every_episodes", "validation.seed_start",
+        "il.momentum", "rl.momentum",
+    ):
+        non_negative(name)
+    if not 0.0 < cfg["train"]["gamma"] <= 1.0:
+        raise ValueError(f"train.gamma must be in (0, 1], got {cfg['train']['gamma']!r}")
+    for key in ("epsilon_start", "epsilon_end"):
+        if not 0.0 <= cfg["rl"][key] <= 1.0:
+            raise ValueError(f"rl.{key} must be in [0, 1], got {cfg['rl'][key]!r}")
+    if cfg["rl"]["predictor"] not in PREDICTORS:
+        got = cfg["rl"]["predictor"]
+        raise ValueError(f"rl.predictor must be one of {PREDICTORS}, got {got!r}")
+    if cfg["il"]["source"] not in ("oracle", "finite_difference"):
+        got = cfg["il"]["source"]
+        raise ValueError(f"il.source must be 'oracle' or 'finite_difference', got {got!r}")
+
+
+def build_config(
+    name: str = "paper", sets: list[str] | None = None, seed: int | None = None
+) -> tuple[dict[str, Any], str]:
+    """Defaults <- config file <- --set overrides <- --seed. Returns (config, config name)."""
+    data, label = load_named(name)
+    cfg = merge(DEFAULTS, data, label)
+    for item in sets or []:
+        cfg = merge(cfg, parse_set(item), f"--set {item}")
+    if seed is not None:
+        cfg = merge(cfg, {"train": {"seed": seed}}, "--seed")
+    validate(cfg)
+    return cfg, label
+
+
+def differences(a: dict[str, Any], b: dict[str, Any], ignore: set[str]) -> list[str]:
+    """Dotted keys whose values differ between two configs."""
+    out = []
+    for table in sorted(set(a) | set(b)):
+        ta, tb = a.get(table, {}), b.get(table, {})
+        for key in sorted(set(ta) | set(tb)):
+            name = f"{table}.{key}"
+            if name not in ignore and ta.get(key) != tb.get(key):
+                out.append(name)
+    return out

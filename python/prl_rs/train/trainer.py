@@ -1,0 +1,373 @@
+"""Imitation learning from the ORCA robot, then TD learning on synchronous rounds.
+
+Phases (docs/design.md, "Training protocol"):
+
+1. Imitation: ``il.episodes`` demonstrations by the ORCA robot, in rounds of
+   ``il.parallel_envs`` envs; success and collision episodes are kept, with
+   discounted returns as value targets; ``il.epochs`` epochs of SGD over them.
+2. RL: rounds of ``train.parallel_envs`` episodes started together with the
+   next training seeds and stepped until all have ended with the
+   epsilon-greedy lookahead agent; then ``rl.updates_per_episode * n`` gradient
+   steps on random batches with TD targets from a target network updated
+   every ``rl.target_update_episodes`` episodes; validation every
+   ``validation.every_episodes`` episodes.
+
+A checkpoint is written at round boundaries (after imitation, and every
+``train.checkpoint_every_rounds`` RL rounds): resuming from it replays the
+same computation as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import random
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+import torch
+
+from prl_rs.policies.agent import ValueAgent
+from prl_rs.policies.common import ValueNetwork
+from prl_rs.policies.networks import make_network
+from prl_rs.policies.state import StateTransform
+from prl_rs.train import rollout
+from prl_rs.train.config import RUN_CONTROL, differences, read_toml
+from prl_rs.train.memory import ReplayMemory
+from prl_rs.train.progress import Display
+from prl_rs.train.runlog import RunLog
+
+MODEL_FORMAT = 1
+
+
+class StopTraining(Exception):
+    """Raised by a callback to interrupt a run (tests of resume)."""
+
+
+def resolve_env_config(env_cfg: dict[str, Any]) -> dict[str, Any]:
+    """The full simulator config (Rust fills defaults and validates, naming a bad field)."""
+    from prl_rs import _crowdsim
+
+    full = json.loads(_crowdsim.normalize_config(json.dumps(env_cfg)))
+    if full["num_humans"] < 1:
+        raise ValueError("env.num_humans must be >= 1 for the learned policies")
+    return full
+
+
+def make_env(env_cfg: dict[str, Any], num_envs: int, threads: int):
+    from prl_rs import _crowdsim
+
+    return _crowdsim.BatchEnv(env_cfg, num_envs, threads)
+
+
+def epsilon_at(rl_cfg: dict[str, Any], episodes: np.ndarray) -> np.ndarray:
+    """Linear decay from epsilon_start to epsilon_end over epsilon_decay_episodes (CrowdNav)."""
+    start, end = rl_cfg["epsilon_start"], rl_cfg["epsilon_end"]
+    decay = rl_cfg["epsilon_decay_episodes"]
+    if decay == 0:
+        return np.full(len(episodes), end)
+    frac = np.minimum(np.asarray(episodes, dtype=np.float64) / decay, 1.0)
+    return start + (end - start) * frac
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+class Trainer:
+    def __init__(self, policy: str, cfg: dict[str, Any], run_dir: Path, resume: bool = False,
+                 callback=None):
+        self.policy = policy
+        self.cfg = copy.deepcopy(cfg)
+        self.cfg["env"] = resolve_env_config(cfg["env"])
+        self.run_dir = Path(run_dir)
+        self.callback = callback  # called as callback(trainer) after every RL round
+        tc = self.cfg["train"]
+        torch.set_num_threads(tc["torch_threads"])
+        self.env_cfg = self.cfg["env"]
+        self.time_step = float(self.env_cfg["time_step"])
+        self.gamma = tc["gamma"]
+        self.transform = StateTransform(self.env_cfg["observability"], self.env_cfg["kinematics"])
+        self.human_dim = self.transform.human_dim
+        self.max_steps = rollout.max_steps(self.env_cfg)
+
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        ckpt_path = self.run_dir / "checkpoint.pt"
+        self.resumed = resume and ckpt_path.exists()
+        if self.resumed:
+            self._check_resume_config()
+        torch.manual_seed(tc["seed"])
+        self.model = make_network(policy, self.cfg[policy])
+        self.target = copy.deepcopy(self.model)
+        self.history = self.model.history
+        frame_dim = 9 + self.env_cfg["num_humans"] * self.human_dim
+        self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim)
+        self.rng = np.random.default_rng(tc["seed"])
+        self.optimizer = self._optimizer("il")
+        self.phase = "il"  # "il" until imitation is done, then "rl", then "done"
+        self.rl_episodes = 0
+        self.rounds = 0
+        self.elapsed = 0.0
+        log_rows = None
+        if self.resumed:
+            log_rows = self._load_checkpoint(torch.load(ckpt_path, weights_only=False))
+        self.log = RunLog(self.run_dir, log_rows)
+        self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
+                                self.cfg["rl"]["predictor"], policy)
+        self._write_config()
+        self.start = time.perf_counter()
+
+    # ---- config, checkpoint -------------------------------------------
+    def _write_config(self) -> None:
+        out = {"policy": {"name": self.policy}, **self.cfg}
+        with open(self.run_dir / "config.toml", "wb") as f:
+            tomli_w.dump(out, f)
+
+    def _check_resume_config(self) -> None:
+        path = self.run_dir / "config.toml"
+        if not path.exists():
+            raise ValueError(f"--resume: {path} is missing")
+        saved = read_toml(path)
+        saved_policy = saved.pop("policy", {}).get("name")
+        if saved_policy != self.policy:
+            raise ValueError(
+                f"--resume: the run dir holds policy {saved_policy!r}, not {self.policy!r}"
+            )
+        diff = differences(saved, self.cfg, RUN_CONTROL)
+        if diff:
+            raise ValueError(f"--resume: config differs from the run's config.toml in {diff}")
+
+    def _optimizer(self, phase: str) -> torch.optim.Optimizer:
+        c = self.cfg[phase]
+        return torch.optim.SGD(self.model.parameters(), lr=c["lr"], momentum=c["momentum"])
+
+    def checkpoint(self) -> None:
+        state = {
+            "format": MODEL_FORMAT,
+            "policy": self.policy,
+            "phase": self.phase,
+            "model": self.model.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "memory": self.memory.state_dict(),
+            "rl_episodes": self.rl_episodes,
+            "rounds": self.rounds,
+            "log_rows": self.log.rows,
+            "elapsed": self.elapsed + time.perf_counter() - self.start,
+            "rng_numpy": self.rng.bit_generator.state,
+            "rng_torch": torch.get_rng_state(),
+            "rng_python": random.getstate(),
+        }
+        _atomic_save(state, self.run_dir / "checkpoint.pt")
+        self.log.flush()
+
+    def _load_checkpoint(self, state: dict) -> int:
+        if state.get("format") != MODEL_FORMAT or state.get("policy") != self.policy:
+            raise ValueError("checkpoint.pt does not belong to this policy/format")
+        self.phase = state["phase"]
+        self.model.load_state_dict(state["model"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer = self._optimizer("il" if self.phase == "il" else "rl")
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.memory.load_state_dict(state["memory"])
+        self.rl_episodes = state["rl_episodes"]
+        self.rounds = state["rounds"]
+        self.elapsed = state["elapsed"]
+        self.rng.bit_generator.state = state["rng_numpy"]
+        torch.set_rng_state(state["rng_torch"])
+        random.setstate(state["rng_python"])
+        return state["log_rows"]
+
+    def save_model(self) -> None:
+        _atomic_save(model_payload(self.policy, self.model, self.cfg), self.run_dir / "model.pt")
+
+    # ---- learning -------------------------------------------------------
+    def features(self, frames: torch.Tensor) -> torch.Tensor:
+        robot, humans = rollout.unpack(frames, self.human_dim)
+        return self.transform(robot, humans)
+
+    def _targets(self, idx: torch.Tensor) -> torch.Tensor:
+        m = self.memory
+        fixed = m.is_fixed[idx]
+        if bool(fixed.all()):
+            return m.fixed_values[idx]
+        nxt = torch.cat([m.states[idx, 1:], m.next_frames[idx, None]], dim=1)
+        with torch.no_grad():
+            v = self.target(self.features(nxt))
+        td = m.rewards[idx] + m.discounts[idx] * v
+        return torch.where(fixed, m.fixed_values[idx], td)
+
+    def _gradient_step(self, idx: torch.Tensor) -> torch.Tensor:
+        target = self._targets(idx)
+        value = self.model(self.features(self.memory.states[idx]))
+        loss = torch.nn.functional.mse_loss(value, target)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        return loss.detach()
+
+    def _stats_row(self, phase: str, episode: int, stats: dict, loss: float,
+                   epsilon: float) -> dict:
+        return {"phase": phase, "round": self.rounds, "episode": episode, **stats,
+                "loss": loss, "epsilon": epsilon,
+                "wall_time": round(self.elapsed + time.perf_counter() - self.start, 3)}
+
+    # ---- phases -----------------------------------------------------------
+    def imitation(self, display: Display) -> None:
+        ic, tc = self.cfg["il"], self.cfg["train"]
+        total = ic["episodes"]
+        display.task("imitation demos", total)
+        done = 0
+        while done < total:
+            n = min(ic["parallel_envs"], total - done)
+            seeds = tc["train_seed_start"] + done + np.arange(n)
+            env = make_env(self.env_cfg, n, tc["sim_threads"])
+
+            def demo_step(robot, humans, env=env):
+                env.step_continuous(env.orca_actions(ic["safety_space"], ic["source"]))
+
+            rnd = rollout.run_round(env, seeds, demo_step, self.max_steps)
+            keep = np.isin(rnd.events, (rollout.SUCCESS, rollout.COLLISION))
+            tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step, keep)
+            self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts, tr.values)
+            done += n
+            stats = rollout.round_stats(rnd, self.gamma, self.time_step)
+            self.log.write(self._stats_row("il", done, stats, float("nan"), 0.0))
+            display.update("imitation demos", n, stats)
+        display.task("imitation epochs", ic["epochs"])
+        size = len(self.memory)
+        for _ in range(ic["epochs"] if size else 0):
+            perm = torch.as_tensor(self.rng.permutation(size), dtype=torch.long)
+            losses = [self._gradient_step(perm[s : s + ic["batch_size"]])
+                      for s in range(0, size, ic["batch_size"])]
+            loss = float(torch.stack(losses).mean())
+            self.log.write(self._stats_row("il_train", total, {}, loss, 0.0))
+            display.update("imitation epochs", 1, loss=loss)
+        self.phase = "rl"
+        self.optimizer = self._optimizer("rl")
+        self.target.load_state_dict(self.model.state_dict())
+
+    def _rl_round(self) -> tuple[dict, float, float]:
+        rc, tc = self.cfg["rl"], self.cfg["train"]
+        n = min(tc["parallel_envs"], rc["episodes"] - self.rl_episodes)
+        first = tc["train_seed_start"] + self.cfg["il"]["episodes"] + self.rl_episodes
+        seeds = first + np.arange(n)
+        eps = epsilon_at(rc, self.rl_episodes + np.arange(n))
+        env = self._env(n)
+        self.agent.reset(n)
+        self.model.eval()
+
+        def act_step(robot, humans):
+            env.step_discrete(self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng))
+
+        rnd = rollout.run_round(env, seeds, act_step, self.max_steps)
+        self.model.train()
+        tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step,
+                                 bootstrap_on_timeout=tc["bootstrap_on_timeout"])
+        self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts)
+        loss = float("nan")
+        if len(self.memory):
+            steps = rc["updates_per_episode"] * n
+            losses = [self._gradient_step(self.memory.sample(rc["batch_size"], self.rng))
+                      for _ in range(steps)]
+            if losses:
+                loss = float(torch.stack(losses).mean())
+        before = self.rl_episodes
+        self.rl_episodes += n
+        self.rounds += 1
+        period = rc["target_update_episodes"]
+        if before // period != self.rl_episodes // period:
+            self.target.load_state_dict(self.model.state_dict())
+        stats = rollout.round_stats(rnd, self.gamma, self.time_step)
+        return stats, loss, float(eps.mean())
+
+    def _env(self, n: int):
+        # Envs are cheap; one per round size keeps the code free of stale state.
+        key = n
+        if getattr(self, "_env_cache", (None, None))[0] != key:
+            self._env_cache = (key, make_env(self.env_cfg, n, self.cfg["train"]["sim_threads"]))
+        return self._env_cache[1]
+
+    def validate(self) -> dict:
+        vc = self.cfg["validation"]
+        seeds = vc["seed_start"] + np.arange(vc["episodes"])
+        tc = self.cfg["train"]
+        return evaluate_agent(self.agent, self.env_cfg, seeds, self.gamma,
+                              tc["parallel_envs"], tc["sim_threads"])
+
+    def run(self, progress: bool | None = None) -> str:
+        """Train to the end (or to train.stop_after_rounds); returns "done" or "stopped"."""
+        tc, rc, vc = self.cfg["train"], self.cfg["rl"], self.cfg["validation"]
+        show = tc["progress"] if progress is None else progress
+        try:
+            with Display(show) as display:
+                if self.phase == "il":
+                    self.imitation(display)
+                    self.checkpoint()
+                display.task("RL episodes", rc["episodes"], self.rl_episodes)
+                while self.rl_episodes < rc["episodes"]:
+                    before = self.rl_episodes
+                    stats, loss, eps = self._rl_round()
+                    self.log.write(self._stats_row("rl", self.rl_episodes, stats, loss, eps))
+                    display.update("RL episodes", self.rl_episodes - before, stats, eps, loss)
+                    every = vc["every_episodes"]
+                    if every and before // every != self.rl_episodes // every:
+                        val = self.validate()
+                        self.log.write(self._stats_row("val", self.rl_episodes, val,
+                                                       float("nan"), 0.0))
+                        display.log(f"validation after {self.rl_episodes} episodes: "
+                                    f"success {val['success_rate']:.2f} "
+                                    f"collision {val['collision_rate']:.2f}")
+                    stop = tc["stop_after_rounds"] and self.rounds >= tc["stop_after_rounds"]
+                    if stop or self.rounds % tc["checkpoint_every_rounds"] == 0:
+                        self.checkpoint()
+                    if self.callback is not None:
+                        self.callback(self)
+                    if stop and self.rl_episodes < rc["episodes"]:
+                        return "stopped"
+                self.phase = "done"
+                self.save_model()
+                self.checkpoint()
+                return "done"
+        finally:
+            self.log.close()
+
+
+def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any]) -> dict:
+    """What model.pt holds: enough to rebuild the agent without the run dir."""
+    return {
+        "format": MODEL_FORMAT,
+        "policy": policy,
+        "network": cfg[policy],
+        "state_dict": model.state_dict(),
+        "env": cfg["env"],
+        "gamma": cfg["train"]["gamma"],
+        "predictor": cfg["rl"]["predictor"],
+    }
+
+
+def evaluate_agent(agent: ValueAgent, env_cfg: dict, seeds: np.ndarray, gamma: float,
+                   batch: int, threads: int) -> dict:
+    """Greedy episodes on the given seeds; merged round stats."""
+    parts = []
+    dt = float(env_cfg["time_step"])
+    steps = rollout.max_steps(env_cfg)
+    was_training = agent.network.training
+    agent.network.eval()
+    for s in range(0, len(seeds), batch):
+        chunk = seeds[s : s + batch]
+        env = make_env(env_cfg, len(chunk), threads)
+        agent.reset(len(chunk))
+
+        def greedy(robot, humans, env=env):
+            env.step_discrete(agent.act(env, (robot, humans)))
+
+        parts.append(rollout.round_stats(rollout.run_round(env, chunk, greedy, steps), gamma, dt))
+    agent.network.train(was_training)
+    return rollout.merge_stats(parts)
