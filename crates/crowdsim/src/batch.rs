@@ -21,7 +21,7 @@ use crate::config::EnvConfig;
 use crate::episode::{Episode, EpisodeRecord, Status, World};
 use crate::error::{ConfigError, CrowdError};
 use crate::reward::Event;
-use crate::robot::{Command, RobotState, NUM_DISCRETE_ACTIONS};
+use crate::robot::{Command, Motion, RobotState, NUM_DISCRETE_ACTIONS};
 use crate::scenario::HumanState;
 
 /// Columns of the robot observation.
@@ -210,7 +210,7 @@ impl BatchEnv {
                 });
             }
         }
-        self.step_with(|w, i| w.robot_model.discrete_commands()[actions[i] as usize])
+        self.step_with(|w, i, robot| w.robot_model.motion_discrete(robot, actions[i] as usize))
     }
 
     /// Step with continuous commands (`actions.len()` = 2N, finite; clipped to
@@ -225,11 +225,12 @@ impl BatchEnv {
                 return Err(CrowdError::NonFiniteAction { index });
             }
         }
-        self.step_with(|w, i| {
-            w.robot_model.clip(Command {
+        self.step_with(|w, i, robot| {
+            let cmd = w.robot_model.clip(Command {
                 a: actions[2 * i],
                 b: actions[2 * i + 1],
-            })
+            });
+            w.robot_model.motion(robot, cmd)
         })
     }
 
@@ -243,81 +244,119 @@ impl BatchEnv {
     /// The parallel step: every active env steps with `command(index)`.
     fn step_with(
         &mut self,
-        command: impl Fn(&World, usize) -> Command + Sync,
+        motion: impl Fn(&World, usize, &RobotState) -> Motion + Sync,
     ) -> Result<(), CrowdError> {
         let world = &self.world;
         let autoreset = self.autoreset;
         let n = self.envs.len();
         let chunk = self.chunk;
         let hd = world.config.num_humans * world.human_dim;
-        let command = &command;
-        let buffers = (
-            self.envs.par_chunks_mut(chunk),
-            self.notes.par_chunks_mut(chunk),
-            self.robot_obs.par_chunks_mut(chunk * ROBOT_DIM),
-            self.human_obs.par_chunks_mut(chunk * hd),
-            self.reward.par_chunks_mut(chunk),
-            self.event.par_chunks_mut(chunk),
-            self.terminated.par_chunks_mut(chunk),
-            self.truncated.par_chunks_mut(chunk),
-            self.active.par_chunks_mut(chunk),
-            self.final_robot_obs.par_chunks_mut(chunk * ROBOT_DIM),
-            self.final_human_obs.par_chunks_mut(chunk * hd),
-            self.dmin.par_chunks_mut(chunk),
-        );
-        self.pool.install(|| {
-            buffers.into_par_iter().enumerate().for_each(
-                |(ci, (envs, notes, ro, ho, rw, ev, te, tr, ac, fro, fho, dm))| {
-                    for k in 0..envs.len() {
-                        let index = ci * chunk + k;
-                        let env = &mut envs[k];
-                        let note = &mut notes[k];
-                        note.finished = None;
-                        note.error = None;
-                        let robot_row = &mut ro[k * ROBOT_DIM..(k + 1) * ROBOT_DIM];
-                        let human_rows = &mut ho[k * hd..(k + 1) * hd];
-                        if env.status != Status::Running {
-                            // Frozen (ended without autoreset).
-                            rw[k] = 0.0;
-                            te[k] = false;
-                            tr[k] = false;
-                            ac[k] = false;
-                            dm[k] = f64::INFINITY;
-                            continue;
-                        }
-                        let result = env.step(world, command(world, index));
-                        rw[k] = result.reward;
-                        ev[k] = result.event.as_u8();
-                        te[k] = result.event.is_terminal();
-                        tr[k] = result.event == Event::Timeout;
-                        dm[k] = result.dmin;
-                        env.write_obs(world, robot_row, human_rows);
-                        if !result.event.is_done() {
-                            continue;
-                        }
-                        note.finished = Some(env.record(world, index, result.event));
-                        fro[k * ROBOT_DIM..(k + 1) * ROBOT_DIM].copy_from_slice(robot_row);
-                        fho[k * hd..(k + 1) * hd].copy_from_slice(human_rows);
-                        match autoreset {
-                            Some((start, stride)) => {
-                                let j = env.autoresets;
-                                let seed = start.wrapping_add(
-                                    j.wrapping_mul(n as u64)
-                                        .wrapping_add(index as u64)
-                                        .wrapping_mul(stride),
-                                );
-                                env.autoresets += 1;
-                                match env.reset(world, seed) {
-                                    Ok(()) => env.write_obs(world, robot_row, human_rows),
-                                    Err(e) => note.error = Some(e),
-                                }
-                            }
-                            None => ac[k] = false,
+        let motion = &motion;
+        // One chunk of envs; `ci` is the chunk index.
+        let body = |(ci, (envs, notes, ro, ho, rw, ev, te, tr, ac, fro, fho, dm)): (
+            usize,
+            (
+                &mut [Episode],
+                &mut [SlotNote],
+                &mut [f64],
+                &mut [f64],
+                &mut [f64],
+                &mut [u8],
+                &mut [bool],
+                &mut [bool],
+                &mut [bool],
+                &mut [f64],
+                &mut [f64],
+                &mut [f64],
+            ),
+        )| {
+            for k in 0..envs.len() {
+                let index = ci * chunk + k;
+                let env = &mut envs[k];
+                let note = &mut notes[k];
+                note.finished = None;
+                note.error = None;
+                let robot_row = &mut ro[k * ROBOT_DIM..(k + 1) * ROBOT_DIM];
+                let human_rows = &mut ho[k * hd..(k + 1) * hd];
+                if env.status != Status::Running {
+                    // Frozen (ended without autoreset).
+                    rw[k] = 0.0;
+                    te[k] = false;
+                    tr[k] = false;
+                    ac[k] = false;
+                    dm[k] = f64::INFINITY;
+                    continue;
+                }
+                let m = motion(world, index, env.robot());
+                let result = env.step(world, m);
+                rw[k] = result.reward;
+                ev[k] = result.event.as_u8();
+                te[k] = result.event.is_terminal();
+                tr[k] = result.event == Event::Timeout;
+                dm[k] = result.dmin;
+                env.write_obs(world, robot_row, human_rows);
+                if !result.event.is_done() {
+                    continue;
+                }
+                note.finished = Some(env.record(world, index, result.event));
+                fro[k * ROBOT_DIM..(k + 1) * ROBOT_DIM].copy_from_slice(robot_row);
+                fho[k * hd..(k + 1) * hd].copy_from_slice(human_rows);
+                match autoreset {
+                    Some((start, stride)) => {
+                        let j = env.autoresets;
+                        let seed = start.wrapping_add(
+                            j.wrapping_mul(n as u64)
+                                .wrapping_add(index as u64)
+                                .wrapping_mul(stride),
+                        );
+                        env.autoresets += 1;
+                        match env.reset(world, seed) {
+                            Ok(()) => env.write_obs(world, robot_row, human_rows),
+                            Err(e) => note.error = Some(e),
                         }
                     }
-                },
-            )
-        });
+                    None => ac[k] = false,
+                }
+            }
+        };
+        if self.num_threads == 1 || n == 1 {
+            // Serial on the caller's thread: a hop into the pool costs several
+            // microseconds, more than a small step (results are identical).
+            body((
+                0,
+                (
+                    &mut self.envs[..],
+                    &mut self.notes[..],
+                    &mut self.robot_obs[..],
+                    &mut self.human_obs[..],
+                    &mut self.reward[..],
+                    &mut self.event[..],
+                    &mut self.terminated[..],
+                    &mut self.truncated[..],
+                    &mut self.active[..],
+                    &mut self.final_robot_obs[..],
+                    &mut self.final_human_obs[..],
+                    &mut self.dmin[..],
+                ),
+            ));
+        } else {
+            let buffers = (
+                self.envs.par_chunks_mut(chunk),
+                self.notes.par_chunks_mut(chunk),
+                self.robot_obs.par_chunks_mut(chunk * ROBOT_DIM),
+                self.human_obs.par_chunks_mut(chunk * hd),
+                self.reward.par_chunks_mut(chunk),
+                self.event.par_chunks_mut(chunk),
+                self.terminated.par_chunks_mut(chunk),
+                self.truncated.par_chunks_mut(chunk),
+                self.active.par_chunks_mut(chunk),
+                self.final_robot_obs.par_chunks_mut(chunk * ROBOT_DIM),
+                self.final_human_obs.par_chunks_mut(chunk * hd),
+                self.dmin.par_chunks_mut(chunk),
+            );
+            self.pool
+                .install(|| buffers.into_par_iter().enumerate().for_each(body));
+        }
         let mut first_error = None;
         for note in &mut self.notes {
             if let Some(r) = note.finished.take() {

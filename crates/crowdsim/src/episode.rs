@@ -18,7 +18,7 @@ use crate::error::{ConfigError, CrowdError};
 use crate::observation;
 use crate::orca::{self, AgentState, Obstacles, OrcaScratch};
 use crate::reward::{Event, RewardParams, Transition};
-use crate::robot::{Command, Motion, RobotModel, RobotState, HEADING_MIN_SPEED};
+use crate::robot::{Motion, RobotModel, RobotState, HEADING_MIN_SPEED};
 use crate::scenario::{self, HumanState, Layout};
 use crate::Vec2;
 
@@ -326,8 +326,8 @@ impl Episode {
         &self.robot
     }
 
-    /// Step with a robot command (already clipped to the robot's limits).
-    pub fn step(&mut self, world: &World, cmd: Command) -> StepResult {
+    /// Step with the robot motion of a command (`RobotModel::motion*`).
+    pub fn step(&mut self, world: &World, motion: Motion) -> StepResult {
         let c = &world.config;
         let dt = c.time_step;
         world.human_velocities(
@@ -340,7 +340,6 @@ impl Episode {
         for ((end, h), v) in self.ends.iter_mut().zip(&self.humans).zip(&self.velocities) {
             *end = h.position + v * dt;
         }
-        let motion = world.robot_model.motion(&self.robot, cmd);
         let steps_after = self.steps + 1;
         let (event, reward, dmin, discomfort) =
             world.judge(&self.robot, &motion, &self.humans, &self.ends, steps_after);
@@ -359,10 +358,12 @@ impl Episode {
         {
             *prev = h.position;
             h.position = *end;
-            h.velocity = *v;
-            if v.norm() > HEADING_MIN_SPEED {
+            // atan2 is a large share of a step: skip it when the velocity
+            // (hence the heading) did not change, the common case.
+            if *v != h.velocity && v.norm() > HEADING_MIN_SPEED {
                 h.theta = v.y.atan2(v.x);
             }
+            h.velocity = *v;
         }
 
         if reward != 0.0 {

@@ -77,12 +77,15 @@ impl BatchEnv {
         if let Some(index) = self.envs.iter().position(|e| e.status == Status::NotReset) {
             return Err(CrowdError::NotReset { index });
         }
-        let command = |a: usize| match candidates {
-            None => model.discrete_commands()[a],
-            Some(c) => model.clip(Command {
-                a: c[2 * a],
-                b: c[2 * a + 1],
-            }),
+        let motion_of = |robot: &RobotState, a: usize| match candidates {
+            None => model.motion_discrete(robot, a),
+            Some(c) => model.motion(
+                robot,
+                model.clip(Command {
+                    a: c[2 * a],
+                    b: c[2 * a + 1],
+                }),
+            ),
         };
         let dt = world.config.time_step;
         let observability = world.config.observability;
@@ -150,7 +153,7 @@ impl BatchEnv {
                     }
                     let steps_after = env.steps + 1;
                     for a in 0..num_actions {
-                        let motion = model.motion(&env.robot, command(a));
+                        let motion = motion_of(&env.robot, a);
                         let (event, reward, _, _) =
                             world.judge(&env.robot, &motion, humans, &look.ends, steps_after);
                         rewards[a] = reward;

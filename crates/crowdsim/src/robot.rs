@@ -66,6 +66,16 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
+/// The heading a holonomic velocity command gives (None when too slow to have one).
+#[inline]
+fn holonomic_heading(cmd: Command) -> Option<f64> {
+    if cmd.a.hypot(cmd.b) > HEADING_MIN_SPEED {
+        Some(cmd.b.atan2(cmd.a))
+    } else {
+        None
+    }
+}
+
 /// Kinematics of the configured robot (copied out of the config).
 #[derive(Clone, Debug)]
 pub struct RobotModel {
@@ -74,6 +84,9 @@ pub struct RobotModel {
     pub rotation_limit: f64,
     pub time_step: f64,
     discrete: Vec<Command>,
+    /// Holonomic: the heading each discrete command sets (None = keeps the
+    /// current one), cached so lookahead's 81 candidates skip atan2.
+    discrete_heading: Vec<Option<f64>>,
 }
 
 /// The `i`-th of `n` evenly spaced values from `lo` to `hi` inclusive (numpy linspace).
@@ -112,7 +125,9 @@ impl RobotModel {
                 });
             }
         }
+        let discrete_heading = discrete.iter().map(|&cmd| holonomic_heading(cmd)).collect();
         RobotModel {
+            discrete_heading,
             kinematics: c.kinematics,
             v_pref: c.robot_v_pref,
             rotation_limit: c.rotation_limit,
@@ -149,18 +164,31 @@ impl RobotModel {
         }
     }
 
+    /// The motion of discrete action `index` (< 81): the same as
+    /// `motion(state, discrete_commands()[index])`, bit for bit.
+    #[inline]
+    pub fn motion_discrete(&self, state: &RobotState, index: usize) -> Motion {
+        let cmd = self.discrete[index];
+        match self.kinematics {
+            Kinematics::Holonomic => {
+                let velocity = Vec2::new(cmd.a, cmd.b);
+                Motion {
+                    velocity,
+                    theta: self.discrete_heading[index].unwrap_or(state.theta),
+                    end: state.position + velocity * self.time_step,
+                }
+            }
+            Kinematics::Unicycle => self.motion(state, cmd),
+        }
+    }
+
     /// The motion of `cmd` (already clipped) from `state` over one time step.
     #[inline]
     pub fn motion(&self, state: &RobotState, cmd: Command) -> Motion {
         let (velocity, theta) = match self.kinematics {
             Kinematics::Holonomic => {
-                let v = Vec2::new(cmd.a, cmd.b);
-                let theta = if v.norm() > HEADING_MIN_SPEED {
-                    v.y.atan2(v.x)
-                } else {
-                    state.theta
-                };
-                (v, theta)
+                let theta = holonomic_heading(cmd).unwrap_or(state.theta);
+                (Vec2::new(cmd.a, cmd.b), theta)
             }
             Kinematics::Unicycle => {
                 // CrowdNav: theta += rotation, then move along the new heading.

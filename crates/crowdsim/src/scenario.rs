@@ -16,7 +16,10 @@
 //! compares the start with the others' starts and goals; square crossing
 //! compares the start with their starts and the goal with their goals.
 //! Ours: a start or goal closer than r_human + discomfort_dist to an obstacle
-//! is drawn again too.
+//! is drawn again too; and where CrowdNav would loop forever (a crowded
+//! ring), a human not placed within `MAX_PLACEMENT_ATTEMPTS` draws restarts
+//! the placement of all humans (the RNG stream continues), at most
+//! `MAX_RESTARTS` times, then `CrowdError::ScenarioGeneration`.
 
 use rand::Rng;
 use rand::SeedableRng;
@@ -27,8 +30,10 @@ use crate::config::{EnvConfig, Scenario};
 use crate::error::CrowdError;
 use crate::Vec2;
 
-/// Draws per human before generation gives up with an error.
-pub const MAX_PLACEMENT_ATTEMPTS: usize = 10_000;
+/// Draws per human before the placement of the whole episode starts over.
+pub const MAX_PLACEMENT_ATTEMPTS: usize = 1_000;
+/// Restarts of the whole placement before generation gives up with an error.
+pub const MAX_RESTARTS: usize = 100;
 
 /// One human's full (hidden) state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -89,8 +94,32 @@ pub fn generate(
             }
         }
     };
-    let margin = config.discomfort_dist;
     let mut placed: Vec<Placed> = Vec::with_capacity(config.num_humans + 1);
+    let mut last_failed = 0;
+    for _ in 0..MAX_RESTARTS {
+        match place_all(config, obstacles, layout, &mut rng, &mut placed, out) {
+            Ok(()) => return Ok(layout),
+            Err(human) => last_failed = human,
+        }
+    }
+    Err(CrowdError::ScenarioGeneration {
+        seed,
+        human: last_failed,
+        attempts: MAX_PLACEMENT_ATTEMPTS * MAX_RESTARTS,
+    })
+}
+
+/// One placement attempt of every human; `Err(i)` when human i found no spot.
+fn place_all(
+    config: &EnvConfig,
+    obstacles: &ObstacleGeometry,
+    layout: Layout,
+    rng: &mut Pcg64,
+    placed: &mut Vec<Placed>,
+    out: &mut Vec<HumanState>,
+) -> Result<(), usize> {
+    let margin = config.discomfort_dist;
+    placed.clear();
     placed.push(Placed {
         start: config.robot_start_vec(),
         goal: config.robot_goal_vec(),
@@ -108,11 +137,7 @@ pub fn generate(
             (config.human_v_pref, config.human_radius)
         };
         let clear = |p: Vec2| obstacles.is_empty() || obstacles.clearance(p) >= radius + margin;
-        let give_up = CrowdError::ScenarioGeneration {
-            seed,
-            human,
-            attempts: MAX_PLACEMENT_ATTEMPTS,
-        };
+        let give_up = human;
         let (start, goal) = match layout {
             Layout::Circle => {
                 let mut found = None;
@@ -124,7 +149,7 @@ pub fn generate(
                         config.circle_radius * angle.cos() + nx,
                         config.circle_radius * angle.sin() + ny,
                     );
-                    if far_from(p, radius, margin, &placed, true, true) && clear(p) && clear(-p) {
+                    if far_from(p, radius, margin, placed, true, true) && clear(p) && clear(-p) {
                         found = Some((p, -p));
                         break;
                     }
@@ -139,18 +164,18 @@ pub fn generate(
                     let px = rng.random::<f64>() * w * 0.5 * sign;
                     let py = (rng.random::<f64>() - 0.5) * w;
                     let p = Vec2::new(px, py);
-                    if far_from(p, radius, margin, &placed, true, false) && clear(p) {
+                    if far_from(p, radius, margin, placed, true, false) && clear(p) {
                         start = Some(p);
                         break;
                     }
                 }
-                let start = start.ok_or(give_up.clone())?;
+                let start = start.ok_or(give_up)?;
                 let mut goal = None;
                 for _ in 0..MAX_PLACEMENT_ATTEMPTS {
                     let gx = rng.random::<f64>() * w * 0.5 * -sign;
                     let gy = (rng.random::<f64>() - 0.5) * w;
                     let g = Vec2::new(gx, gy);
-                    if far_from(g, radius, margin, &placed, false, true) && clear(g) {
+                    if far_from(g, radius, margin, placed, false, true) && clear(g) {
                         goal = Some(g);
                         break;
                     }
@@ -173,5 +198,5 @@ pub fn generate(
             radius,
         });
     }
-    Ok(layout)
+    Ok(())
 }
