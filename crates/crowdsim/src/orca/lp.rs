@@ -136,7 +136,13 @@ pub fn linear_program3(
         projected.clear();
         projected.extend_from_slice(&lines[..num_obst_lines]);
 
-        for line_j in &lines[num_obst_lines..i] {
+        // The agent lines before i (none when i itself is an obstacle line).
+        let earlier_agent_lines = if i > num_obst_lines {
+            &lines[num_obst_lines..i]
+        } else {
+            &[]
+        };
+        for line_j in earlier_agent_lines {
             let determinant = det(line_i.direction, line_j.direction);
             let point = if determinant.abs() <= RVO_EPSILON {
                 if line_i.direction.dot(&line_j.direction) > 0.0 {

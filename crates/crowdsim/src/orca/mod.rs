@@ -125,6 +125,10 @@ pub struct OrcaScratch {
     pub obstacle_neighbors: Vec<(f64, usize)>,
     /// Scratch for linear_program3's projected lines.
     pub projected: Vec<Line>,
+    /// True when the lines were infeasible (linear_program2 failed) and
+    /// linear_program3 chose the velocity; ORCA's collision-free guarantee
+    /// then no longer holds for this agent.
+    pub used_lp3: bool,
 }
 
 /// ORCA: the new velocity of `agents[index]` against every other agent in
@@ -207,7 +211,8 @@ pub fn velocity_from_neighbors(
         false,
         &mut result,
     );
-    if fail < lines.len() {
+    scratch.used_lp3 = fail < lines.len();
+    if scratch.used_lp3 {
         lp::linear_program3(
             lines,
             num_obstacle_lines,

@@ -272,6 +272,13 @@ impl RvoSimulator {
             })
     }
 
+    /// True when agent `id`'s ORCA lines were infeasible in the last step, so
+    /// linear_program3 picked the least-violating velocity (ORCA's
+    /// collision-free guarantee does not cover this agent for that step).
+    pub fn agent_used_lp3(&self, id: usize) -> Result<bool, OrcaError> {
+        Ok(self.scratch(id)?.used_lp3)
+    }
+
     /// Number of obstacle neighbours (edges) found in the last step.
     pub fn agent_num_obstacle_neighbors(&self, id: usize) -> Result<usize, OrcaError> {
         Ok(self.scratch(id)?.obstacle_neighbors.len())
