@@ -319,7 +319,7 @@ impl BatchEnv {
                 }
             }
         };
-        if self.num_threads == 1 || n == 1 {
+        if self.serial() {
             // Serial on the caller's thread: a hop into the pool costs several
             // microseconds, more than a small step (results are identical).
             body((
@@ -370,6 +370,13 @@ impl BatchEnv {
             Some(e) => Err(e),
             None => Ok(()),
         }
+    }
+
+    /// Run on the caller's thread (one thread or one env): a hop into the
+    /// pool costs several microseconds, more than a small step; results are
+    /// identical either way.
+    pub(crate) fn serial(&self) -> bool {
+        self.num_threads == 1 || self.envs.len() == 1
     }
 
     /// Run `f` on this batch's thread pool.

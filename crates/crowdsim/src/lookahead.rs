@@ -90,84 +90,100 @@ impl BatchEnv {
         let dt = world.config.time_step;
         let observability = world.config.observability;
 
-        self.pool_install(|| {
-            (
-                self.envs.par_iter(),
-                out_robot.par_chunks_mut(num_actions * ROBOT_DIM),
-                out_reward.par_chunks_mut(num_actions),
-                out_done.par_chunks_mut(num_actions),
-                out_humans.par_chunks_mut(h * d),
-            )
-                .into_par_iter()
-                .with_min_len(4)
-                .for_each(|(env, robot_rows, rewards, dones, human_rows)| {
-                    let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
-                    let look = &mut *guard;
-                    let humans = &env.humans;
-                    // The humans' prediction: once per env.
-                    match predictor {
-                        Predictor::ConstantVelocity => {
-                            for ((v, end), (hs, prev)) in look
-                                .velocities
-                                .iter_mut()
-                                .zip(look.ends.iter_mut())
-                                .zip(humans.iter().zip(&env.prev_positions))
-                            {
-                                let step = hs.position - prev;
-                                *end = hs.position + step;
-                                *v = step / dt;
-                            }
-                        }
-                        Predictor::Static => {
-                            for ((v, end), hs) in look
-                                .velocities
-                                .iter_mut()
-                                .zip(look.ends.iter_mut())
-                                .zip(humans)
-                            {
-                                *end = hs.position;
-                                *v = Vec2::zeros();
-                            }
-                        }
-                        Predictor::Oracle => {
-                            world.human_velocities(
-                                &env.robot,
-                                humans,
-                                &mut look.agents,
-                                &mut look.orca,
-                                &mut look.velocities,
-                            );
-                            for ((end, hs), v) in
-                                look.ends.iter_mut().zip(humans).zip(&look.velocities)
-                            {
-                                *end = hs.position + v * dt;
-                            }
-                        }
-                    }
-                    for ((row, hs), (end, v)) in human_rows
-                        .chunks_exact_mut(d)
-                        .zip(humans)
-                        .zip(look.ends.iter().zip(&look.velocities))
+        // The lookahead of one env (the humans' prediction once, then every candidate).
+        let one = |(env, robot_rows, rewards, dones, human_rows): (
+            &crate::episode::Episode,
+            &mut [f64],
+            &mut [f64],
+            &mut [bool],
+            &mut [f64],
+        )| {
+            let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
+            let look = &mut *guard;
+            let humans = &env.humans;
+            // The humans' prediction: once per env.
+            match predictor {
+                Predictor::ConstantVelocity => {
+                    for ((v, end), (hs, prev)) in look
+                        .velocities
+                        .iter_mut()
+                        .zip(look.ends.iter_mut())
+                        .zip(humans.iter().zip(&env.prev_positions))
                     {
-                        write_predicted(observability, *end, *v, hs.theta, hs.radius, row);
+                        let step = hs.position - prev;
+                        *end = hs.position + step;
+                        *v = step / dt;
                     }
-                    let steps_after = env.steps + 1;
-                    for a in 0..num_actions {
-                        let motion = motion_of(&env.robot, a);
-                        let (event, reward, _, _) =
-                            world.judge(&env.robot, &motion, humans, &look.ends, steps_after);
-                        rewards[a] = reward;
-                        dones[a] = event.is_terminal();
-                        RobotState {
-                            position: motion.end,
-                            velocity: motion.velocity,
-                            theta: motion.theta,
-                            ..env.robot
-                        }
-                        .write_obs(&mut robot_rows[a * ROBOT_DIM..(a + 1) * ROBOT_DIM]);
+                }
+                Predictor::Static => {
+                    for ((v, end), hs) in look
+                        .velocities
+                        .iter_mut()
+                        .zip(look.ends.iter_mut())
+                        .zip(humans)
+                    {
+                        *end = hs.position;
+                        *v = Vec2::zeros();
                     }
-                });
-        });
+                }
+                Predictor::Oracle => {
+                    world.human_velocities(
+                        &env.robot,
+                        humans,
+                        &mut look.agents,
+                        &mut look.orca,
+                        &mut look.velocities,
+                    );
+                    for ((end, hs), v) in look.ends.iter_mut().zip(humans).zip(&look.velocities) {
+                        *end = hs.position + v * dt;
+                    }
+                }
+            }
+            for ((row, hs), (end, v)) in human_rows
+                .chunks_exact_mut(d)
+                .zip(humans)
+                .zip(look.ends.iter().zip(&look.velocities))
+            {
+                write_predicted(observability, *end, *v, hs.theta, hs.radius, row);
+            }
+            let steps_after = env.steps + 1;
+            for a in 0..num_actions {
+                let motion = motion_of(&env.robot, a);
+                let (event, reward, _, _) =
+                    world.judge(&env.robot, &motion, humans, &look.ends, steps_after);
+                rewards[a] = reward;
+                dones[a] = event.is_terminal();
+                RobotState {
+                    position: motion.end,
+                    velocity: motion.velocity,
+                    theta: motion.theta,
+                    ..env.robot
+                }
+                .write_obs(&mut robot_rows[a * ROBOT_DIM..(a + 1) * ROBOT_DIM]);
+            }
+        };
+        if self.serial() {
+            self.envs
+                .iter()
+                .zip(out_robot.chunks_mut(num_actions * ROBOT_DIM))
+                .zip(out_reward.chunks_mut(num_actions))
+                .zip(out_done.chunks_mut(num_actions))
+                .zip(out_humans.chunks_mut(h * d))
+                .for_each(|((((e, r), w), dn), hu)| one((e, r, w, dn, hu)));
+        } else {
+            self.pool_install(|| {
+                (
+                    self.envs.par_iter(),
+                    out_robot.par_chunks_mut(num_actions * ROBOT_DIM),
+                    out_reward.par_chunks_mut(num_actions),
+                    out_done.par_chunks_mut(num_actions),
+                    out_humans.par_chunks_mut(h * d),
+                )
+                    .into_par_iter()
+                    .with_min_len(4)
+                    .for_each(one);
+            });
+        }
         Ok(())
     }
 }

@@ -63,48 +63,48 @@ impl BatchEnv {
                 time_horizon: c.human_time_horizon,
                 time_horizon_obst: c.human_time_horizon_obst,
             };
-        self.pool_install(|| {
-            self.envs
-                .par_iter()
-                .zip(out.par_chunks_mut(2))
-                .with_min_len(4)
-                .for_each(|(env, row)| {
-                    let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
-                    let look = &mut *guard;
-                    let r = &env.robot;
-                    look.agents.clear();
-                    look.agents.push(agent(
-                        r.position,
-                        r.velocity,
-                        world.pref_velocity(r.position, r.goal, r.v_pref),
-                        r.radius + pad,
-                        r.v_pref,
-                    ));
-                    for (h, prev) in env.humans.iter().zip(&env.prev_positions) {
-                        let velocity = match source {
-                            VelocitySource::Oracle => h.velocity,
-                            VelocitySource::FiniteDifference => (h.position - prev) / dt,
-                        };
-                        // Neighbours' preferred velocities do not enter agent 0's ORCA.
-                        look.agents.push(agent(
-                            h.position,
-                            velocity,
-                            Vec2::zeros(),
-                            h.radius + pad,
-                            r.v_pref,
-                        ));
-                    }
-                    let v = orca::compute_new_velocity(
-                        0,
-                        &look.agents,
-                        &world.obstacles,
-                        dt,
-                        &mut look.orca,
-                    );
-                    row[0] = v.x;
-                    row[1] = v.y;
-                });
-        });
+        let one = |(env, row): (&crate::episode::Episode, &mut [f64])| {
+            let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
+            let look = &mut *guard;
+            let r = &env.robot;
+            look.agents.clear();
+            look.agents.push(agent(
+                r.position,
+                r.velocity,
+                world.pref_velocity(r.position, r.goal, r.v_pref),
+                r.radius + pad,
+                r.v_pref,
+            ));
+            for (h, prev) in env.humans.iter().zip(&env.prev_positions) {
+                let velocity = match source {
+                    VelocitySource::Oracle => h.velocity,
+                    VelocitySource::FiniteDifference => (h.position - prev) / dt,
+                };
+                // Neighbours' preferred velocities do not enter agent 0's ORCA.
+                look.agents.push(agent(
+                    h.position,
+                    velocity,
+                    Vec2::zeros(),
+                    h.radius + pad,
+                    r.v_pref,
+                ));
+            }
+            let v =
+                orca::compute_new_velocity(0, &look.agents, &world.obstacles, dt, &mut look.orca);
+            row[0] = v.x;
+            row[1] = v.y;
+        };
+        if self.serial() {
+            self.envs.iter().zip(out.chunks_mut(2)).for_each(one);
+        } else {
+            self.pool_install(|| {
+                self.envs
+                    .par_iter()
+                    .zip(out.par_chunks_mut(2))
+                    .with_min_len(4)
+                    .for_each(one)
+            });
+        }
         Ok(())
     }
 }
