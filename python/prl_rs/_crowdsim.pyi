@@ -31,6 +31,9 @@ Predictor = Literal["constant_velocity", "static", "oracle"]
 def default_config() -> str:
     """Every EnvConfig field with its default, as JSON."""
 
+def _debug_panic() -> None:
+    """Test hook: panics inside Rust; must raise RuntimeError (never PanicException)."""
+
 def normalize_config(config_json: str) -> str:
     """Parse and validate a config (JSON object, missing keys = defaults); return the full config
     as JSON. Raises ValueError (TypeError for a wrong JSON type) naming the field."""
@@ -55,6 +58,9 @@ class BatchEnv:
     @property
     def num_actions(self) -> int:
         """Size of the discrete action set (81)."""
+    @property
+    def num_threads(self) -> int:
+        """Threads of this batch's pool (1 = steps run serially on the caller's thread)."""
     @property
     def time_step(self) -> float: ...
     @property
@@ -94,6 +100,8 @@ class BatchEnv:
         """(N,) minimum robot-human separation over this step (inf without humans)."""
     def time(self) -> F64:
         """(N,) elapsed simulated time of each env's current episode."""
+    def seeds(self) -> U64:
+        """(N,) seed of each env's current episode."""
     def final_robot_obs(self) -> F64:
         """(N, 9) terminal robot observation of envs that ended this step (autoreset)."""
     def final_human_obs(self) -> F64:

@@ -2,12 +2,15 @@
 same-step autoreset, frozen envs, determinism across thread counts, lookahead,
 ORCA demonstrator and episode records."""
 
+import ast
+
 import gymnasium
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
 import prl_rs  # noqa: F401
+from prl_rs import _crowdsim
 from prl_rs.envs import CrowdNavEnv, CrowdNavVectorEnv
 
 NORTH_FULL = 1 + 4 * 5 + 4
@@ -203,3 +206,25 @@ def test_returned_arrays_are_owned_copies():
     np.testing.assert_array_equal(obs["humans"], keep)
     assert obs2["humans"].flags.owndata or obs2["humans"].base is not obs["humans"].base
     assert obs2["robot"].flags.writeable
+
+
+def test_stub_lists_every_binding(repo_root):
+    """python/prl_rs/_crowdsim.pyi documents exactly what the extension exports."""
+    tree = ast.parse((repo_root / "python/prl_rs/_crowdsim.pyi").read_text())
+    stub = {"<module>": set()}
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef):
+            stub[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
+        elif isinstance(node, ast.FunctionDef):
+            stub["<module>"].add(node.name)
+    for cls in ("BatchEnv", "PyRVOSimulator"):
+        runtime = {n for n in dir(getattr(_crowdsim, cls)) if not n.startswith("__")}
+        assert runtime == stub[cls] - {"__init__"}, cls
+    functions = {
+        n
+        for n in dir(_crowdsim)
+        if not n.startswith("__")
+        and callable(getattr(_crowdsim, n))
+        and not isinstance(getattr(_crowdsim, n), type)
+    }
+    assert functions == stub["<module>"]
