@@ -27,6 +27,22 @@ use crate::scenario::HumanState;
 /// Columns of the robot observation.
 pub const ROBOT_DIM: usize = 9;
 
+/// One chunk's share of every per-env buffer, in `step_with`'s order.
+type ChunkBuffers<'a> = (
+    &'a mut [Episode],
+    &'a mut [SlotNote],
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [u8],
+    &'a mut [bool],
+    &'a mut [bool],
+    &'a mut [bool],
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [f64],
+);
+
 /// Per-env results of one parallel step that need a serial pass afterwards.
 #[derive(Debug, Default, Clone)]
 pub(crate) struct SlotNote {
@@ -255,20 +271,7 @@ impl BatchEnv {
         // One chunk of envs; `ci` is the chunk index.
         let body = |(ci, (envs, notes, ro, ho, rw, ev, te, tr, ac, fro, fho, dm)): (
             usize,
-            (
-                &mut [Episode],
-                &mut [SlotNote],
-                &mut [f64],
-                &mut [f64],
-                &mut [f64],
-                &mut [u8],
-                &mut [bool],
-                &mut [bool],
-                &mut [bool],
-                &mut [f64],
-                &mut [f64],
-                &mut [f64],
-            ),
+            ChunkBuffers,
         )| {
             for k in 0..envs.len() {
                 let index = ci * chunk + k;

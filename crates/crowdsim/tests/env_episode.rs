@@ -113,7 +113,7 @@ fn discrete_action_table_is_crowdnav_order() {
     )
     .unwrap();
     let t = uni.discrete_actions();
-    assert_eq!(t[2 * 1 + 1], -std::f64::consts::FRAC_PI_4);
+    assert_eq!(t[3], -std::f64::consts::FRAC_PI_4);
     assert_eq!(t[2 * 76 + 1], std::f64::consts::FRAC_PI_4);
     assert_eq!(t[2 * 5], 1.0);
 }

@@ -131,13 +131,8 @@ fn constant_velocity_is_exact_for_constant_velocity_humans() {
         assert_eq!(&st.humans[..2], &[h.position.x, h.position.y]);
         env.step_discrete(&[0]).unwrap();
         let now = env.human_obs();
-        for c in 0..4 {
-            assert!(
-                (cv.humans[c] - now[c]).abs() < 1e-12,
-                "column {c}: {} vs {}",
-                cv.humans[c],
-                now[c]
-            );
+        for (c, (p, o)) in cv.humans.iter().zip(now).enumerate() {
+            assert!((p - o).abs() < 1e-12, "column {c}: {p} vs {o}");
         }
         checked += 1;
     }
