@@ -20,8 +20,9 @@ from prl_rs.evaluate.runner import case_seeds, run_cases
 DT = 0.25
 GAMMA = 0.9
 
-needs_env = pytest.mark.skipif(not hasattr(_crowdsim, "BatchEnv"),
-                               reason="extension built without BatchEnv")
+needs_env = pytest.mark.skipif(
+    not hasattr(_crowdsim, "BatchEnv"), reason="extension built without BatchEnv"
+)
 
 
 def script(seed):
@@ -106,8 +107,14 @@ def expected(seed):
     rewards.append({1: 1.0, 2: -0.25, 3: 0.0}[event])
     ret = sum(GAMMA ** (t * DT * 1.0) * r for t, r in enumerate(rewards))
     danger = [d for d in dmin[:-1] if d < 0.2]
-    return {"steps": length, "event": event, "ret": ret, "danger": len(danger),
-            "danger_sum": sum(danger), "min_sep": min(dmin)}
+    return {
+        "steps": length,
+        "event": event,
+        "ret": ret,
+        "danger": len(danger),
+        "danger_sum": sum(danger),
+        "min_sep": min(dmin),
+    }
 
 
 def test_case_seeds_follow_crowdnav():
@@ -121,8 +128,9 @@ def test_case_seeds_follow_crowdnav():
 def test_runner_bookkeeping_against_scripted_episodes(chunk):
     seeds = list(range(1000, 1010))
     policy = StillPolicy()
-    records, _ = run_cases(policy, {"time_step": DT}, seeds, gamma=GAMMA, chunk=chunk,
-                           env_factory=FakeBatch)
+    records, _ = run_cases(
+        policy, {"time_step": DT}, seeds, gamma=GAMMA, chunk=chunk, env_factory=FakeBatch
+    )
     assert [r["seed"] for r in records] == seeds
     for r in records:
         e = expected(r["seed"])
@@ -135,13 +143,17 @@ def test_runner_bookkeeping_against_scripted_episodes(chunk):
         assert r["min_separation"] == pytest.approx(e["min_sep"])
     # the loop stops as soon as every env has ended
     longest = max(script(s)[0] for s in seeds)
-    assert policy.calls == (longest if chunk is None else sum(
-        max(script(s)[0] for s in seeds[i:i + 3]) for i in range(0, 10, 3)))
+    assert policy.calls == (
+        longest
+        if chunk is None
+        else sum(max(script(s)[0] for s in seeds[i : i + 3]) for i in range(0, 10, 3))
+    )
 
 
 def test_runner_traces_have_steps_plus_one_frames():
-    _, traces = run_cases(StillPolicy(), {"time_step": DT}, [1001, 1003], trace_seeds=[1003],
-                          env_factory=FakeBatch)
+    _, traces = run_cases(
+        StillPolicy(), {"time_step": DT}, [1001, 1003], trace_seeds=[1003], env_factory=FakeBatch
+    )
     tr = traces[1003]
     assert len(tr.robot) == script(1003)[0] + 1 == len(tr.humans)
     assert tr.event == script(1003)[1]
@@ -156,29 +168,44 @@ def test_runner_rejects_bad_arguments():
 
 
 def _result(tmp_path, name, method, seeds):
-    run, _ = evaluate_policy(StillPolicy(), {"time_step": DT}, seeds, name=name, source="fake",
-                             gamma=GAMMA, env_factory=FakeBatch)
-    return gather([run], label=method, method=method, config={"time_step": DT}, seeds=seeds,
-                  gamma=GAMMA)
+    run, _ = evaluate_policy(
+        StillPolicy(),
+        {"time_step": DT},
+        seeds,
+        name=name,
+        source="fake",
+        gamma=GAMMA,
+        env_factory=FakeBatch,
+    )
+    return gather(
+        [run], label=method, method=method, config={"time_step": DT}, seeds=seeds, gamma=GAMMA
+    )
 
 
 def test_outputs_json_csv_and_aggregate(tmp_path):
     seeds = case_seeds(12)
     runs = []
     for k in range(3):
-        run, _ = evaluate_policy(StillPolicy(), {"time_step": DT}, seeds[k:], name=f"s{k}",
-                                 source="fake", gamma=GAMMA, env_factory=FakeBatch)
+        run, _ = evaluate_policy(
+            StillPolicy(),
+            {"time_step": DT},
+            seeds[k:],
+            name=f"s{k}",
+            source="fake",
+            gamma=GAMMA,
+            env_factory=FakeBatch,
+        )
         runs.append(run)
-    result = gather(runs, label="P-RL", method="P-RL", config={"time_step": DT},
-                    seeds=seeds, gamma=GAMMA)
+    result = gather(
+        runs, label="P-RL", method="P-RL", config={"time_step": DT}, seeds=seeds, gamma=GAMMA
+    )
     report.print_result(result)
     paths = report.write_outputs(result, tmp_path)
     data = json.loads(paths[0].read_text())
     rates = [r["metrics"]["success_rate"] for r in data["runs"]]
     assert data["aggregate"]["success_rate"]["mean"] == pytest.approx(np.mean(rates))
     assert data["aggregate"]["success_rate"]["std"] == pytest.approx(np.std(rates, ddof=1))
-    assert data["runs"][0]["metrics"]["collision_seeds"] == [
-        s for s in seeds if script(s)[1] == 2]
+    assert data["runs"][0]["metrics"]["collision_seeds"] == [s for s in seeds if script(s)[1] == 2]
     with paths[1].open() as f:
         rows = list(csv.DictReader(f))
     assert [r["run"] for r in rows] == ["s0", "s1", "s2", "mean", "std"]
@@ -192,16 +219,19 @@ def test_outputs_json_csv_and_aggregate(tmp_path):
 def test_compare_table_has_ours_beside_the_paper(tmp_path):
     for name, method in (("a", "P-RL"), ("b", "P-RL"), ("c", "ORCA")):
         report.write_outputs(_result(tmp_path, name, method, case_seeds(8)), tmp_path / name)
-    rows = cmp.comparison_rows(cmp.load_results([tmp_path / "a", tmp_path / "b",
-                                                 tmp_path / "c"]))
+    rows = cmp.comparison_rows(cmp.load_results([tmp_path / "a", tmp_path / "b", tmp_path / "c"]))
     assert [r["method"] for r in rows] == ["P-RL", "ORCA"]
     assert rows[0]["runs"] == 2 and rows[0]["paper"] == (0.90, 0.05, 12.21)
     assert rows[1]["paper"] is None
     md = cmp.to_markdown(rows)
     assert "| P-RL (2 runs) |" in md and "0.90" in md and "12.21" in md
     assert "reported in the P-RL paper" in md
-    assert main(["--compare", str(tmp_path / "a"), str(tmp_path / "c"),
-                 "--out", str(tmp_path / "cmp")]) == 0
+    assert (
+        main(
+            ["--compare", str(tmp_path / "a"), str(tmp_path / "c"), "--out", str(tmp_path / "cmp")]
+        )
+        == 0
+    )
     assert "ORCA" in (tmp_path / "cmp" / "table1.md").read_text()
 
 
@@ -226,8 +256,23 @@ def test_cli_rejects_bad_input(tmp_path, capsys):
 @pytest.mark.parametrize("policy", ["orca", "straight"])
 def test_cli_baseline_end_to_end(tmp_path, policy):
     out = tmp_path / policy
-    assert main(["--policy", policy, "--cases", "12", "--offset", "5", "--out", str(out),
-                 "--trajectory-png", "6"]) == 0
+    assert (
+        main(
+            [
+                "--policy",
+                policy,
+                "--cases",
+                "12",
+                "--offset",
+                "5",
+                "--out",
+                str(out),
+                "--trajectory-png",
+                "6",
+            ]
+        )
+        == 0
+    )
     data = json.loads((out / "metrics.json").read_text())
     m = data["runs"][0]["metrics"]
     assert m["num_cases"] == 12 and data["seeds"] == {"first": 1005, "count": 12}
@@ -263,8 +308,10 @@ def test_runner_agrees_with_simulator_records():
             assert r["min_separation"] == pytest.approx(float(fin["min_separation"][i]))
 
 
-@pytest.mark.skipif(not hasattr(getattr(_crowdsim, "BatchEnv", None), "orca_actions"),
-                    reason="extension built without BatchEnv.orca_actions")
+@pytest.mark.skipif(
+    not hasattr(getattr(_crowdsim, "BatchEnv", None), "orca_actions"),
+    reason="extension built without BatchEnv.orca_actions",
+)
 def test_orca_backends_agree():
     """The simulator's batched ORCA robot and the Python one over prl_rs.rvo2
     give the same episodes (full observability: observed = oracle velocities)."""
@@ -277,3 +324,52 @@ def test_orca_backends_agree():
     for ra, rb in zip(a, b, strict=True):
         assert ra["event"] == rb["event"] and ra["steps"] == rb["steps"]
         assert ra["path_length"] == pytest.approx(rb["path_length"], abs=1e-6)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A P-RL run from `python -m prl_rs.train --config quick` cut to a few episodes."""
+    train = pytest.importorskip("prl_rs.train.__main__")
+    run = tmp_path_factory.mktemp("runs") / "prl-tiny"
+    rc = train.main(["--policy", "prl", "--config", "quick", "--out", str(run),
+                     "--il-episodes", "4", "--episodes", "4", "--no-progress",
+                     "--set", "il.epochs=1", "--set", "il.parallel_envs=4",
+                     "--set", "train.parallel_envs=4", "--set", "rl.updates_per_episode=1",
+                     "--set", "validation.episodes=2", "--set", "validation.every_episodes=4"])
+    assert rc in (0, None) and (run / "model.pt").is_file()
+    return run
+
+
+@needs_env
+def test_cli_on_a_tiny_training_run(tiny_run, tmp_path):
+    assert main(["--run", str(tiny_run), "--cases", "6"]) == 0
+    data = json.loads((tiny_run / "eval" / "metrics.json").read_text())
+    assert data["method"] == "P-RL" and data["gamma"] == pytest.approx(0.9)
+    assert data["runs"][0]["metrics"]["num_cases"] == 6
+    assert data["env_config"]["observability"] == "partial"
+    # two runs aggregate (the same run twice: spread 0)
+    out = tmp_path / "agg"
+    assert main(["--run", str(tiny_run), "--run", str(tiny_run), "--cases", "4",
+                 "--out", str(out)]) == 0
+    agg = json.loads((out / "metrics.json").read_text())["aggregate"]
+    assert agg["success_rate"]["std"] == 0.0 and agg["success_rate"]["n"] == 2
+    # the comparison table finds RUN/eval/metrics.json
+    assert main(["--compare", str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
+    assert "| P-RL |" in (tmp_path / "cmp" / "table1.md").read_text()
+
+
+@needs_env
+def test_render_a_tiny_prl_run_with_attention(tiny_run, tmp_path):
+    from PIL import Image
+
+    from prl_rs.policies import load_agent
+
+    out = tmp_path / "case0.gif"
+    # a 3 s time limit keeps the GIF short (at most 13 frames)
+    assert main(["--run", str(tiny_run), "--render", "0", "--out", str(out),
+                 "--set", "time_limit=3.0"]) == 0
+    records, traces = run_cases(load_agent(tiny_run), {"time_limit": 3.0}, [1000],
+                                trace_seeds=[1000])
+    assert all(a is not None and a.shape == (4,) for a in traces[1000].attention)
+    with Image.open(out) as im:
+        assert im.n_frames == records[0]["steps"] + 1
