@@ -156,10 +156,11 @@ def test_lookahead_oracle_matches_the_true_step():
     assert look["humans"].shape == (2, 5, 4)
     actions = np.array([12, 60])
     obs, reward, term, *_ = env.step(actions)
+    # The oracle row of the action taken is the real step, bit for bit.
     for i, a in enumerate(actions):
-        np.testing.assert_allclose(look["next_robot"][i, a], obs["robot"][i], atol=1e-12)
-        np.testing.assert_allclose(look["humans"][i], obs["humans"][i], atol=1e-12)
-        assert look["reward"][i, a] == pytest.approx(reward[i])
+        np.testing.assert_array_equal(look["next_robot"][i, a], obs["robot"][i])
+        np.testing.assert_array_equal(look["humans"][i], obs["humans"][i])
+        assert look["reward"][i, a] == reward[i]
         assert look["done"][i, a] == term[i]
 
 
