@@ -356,6 +356,9 @@ def test_cli_on_a_tiny_training_run(tiny_run, tmp_path):
     # the comparison table finds RUN/eval/metrics.json
     assert main(["--compare", str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
     assert "| P-RL |" in (tmp_path / "cmp" / "table1.md").read_text()
+    # a partial-observability network cannot be fed full observations
+    assert main(["--run", str(tiny_run), "--cases", "2", "--observability", "full",
+                 "--out", str(tmp_path / "full")]) == 2
 
 
 @needs_env

@@ -152,11 +152,27 @@ def _sources(args) -> list[_Source]:
         def make(cfg, run_dir=run_dir):
             from prl_rs.policies import load_agent
 
-            return load_agent(run_dir)
+            return _check_agent(load_agent(run_dir), cfg, run_dir)
 
         out.append(_Source(run_name(run_dir), str(run_dir), METHOD_NAMES.get(policy, policy or
                            run_name(run_dir)), env_config_of_run(run_cfg), gamma, make))
     return out
+
+
+# Fields that change the layout of what the network reads: a trained agent can
+# only be tested with the value it was trained with.
+LAYOUT_FIELDS = ("observability",)
+
+
+def _check_agent(agent, cfg: dict[str, Any], run_dir: Path):
+    trained = getattr(agent, "env_config", None) or {}
+    for key in LAYOUT_FIELDS:
+        if key in trained and key in cfg and trained[key] != cfg[key]:
+            raise ValueError(
+                f"{run_dir} was trained with {key}={trained[key]!r}; its network cannot read "
+                f"{key}={cfg[key]!r} observations (drop the override)"
+            )
+    return agent
 
 
 def _config_for(src: _Source, args) -> dict[str, Any]:
