@@ -93,3 +93,49 @@ fn overlap_fallback_direction(relative_position: Vec2, a_index: usize, b_index: 
         Vec2::new(-1.0, 0.0)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(x: f64, y: f64) -> AgentState {
+        AgentState {
+            position: Vec2::new(x, y),
+            velocity: Vec2::zeros(),
+            pref_velocity: Vec2::zeros(),
+            radius: 0.5,
+            max_speed: 1.0,
+            neighbor_dist: 5.0,
+            max_neighbors: 5,
+            time_horizon: 2.0,
+            time_horizon_obst: 2.0,
+        }
+    }
+
+    #[test]
+    fn coincident_agents_get_opposite_finite_lines() {
+        let (a, b) = (at(1.0, 1.0), at(1.0, 1.0));
+        let la = agent_line(&a, 0, &b, 1, 0.5, 4.0);
+        let lb = agent_line(&b, 1, &a, 0, 0.5, 4.0);
+        assert!(la
+            .point
+            .iter()
+            .chain(la.direction.iter())
+            .all(|x| x.is_finite()));
+        // u = r / dt along +x for the lower index: point = u / 2 = (2, 0).
+        assert_eq!(la.point, Vec2::new(2.0, 0.0));
+        assert_eq!(lb.point, Vec2::new(-2.0, 0.0));
+        assert_eq!(la.direction, -lb.direction);
+    }
+
+    #[test]
+    fn cut_off_circle_case_matches_the_formula() {
+        // Both at rest, 3 apart, r = 1, tau = 2: w = -p / tau, projected on the
+        // cut-off circle; u = (r/tau - |w|) w-hat = (0.5 - 1.5) * (-1, 0) = (1, 0),
+        // so A may approach B at up to u/2: the line v.x <= 0.5.
+        let (a, b) = (at(0.0, 0.0), at(3.0, 0.0));
+        let l = agent_line(&a, 0, &b, 1, 0.5, 4.0);
+        assert!((l.point - Vec2::new(0.5, 0.0)).norm() < 1e-15);
+        assert!((l.direction - Vec2::new(0.0, 1.0)).norm() < 1e-15);
+    }
+}

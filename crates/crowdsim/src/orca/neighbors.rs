@@ -188,3 +188,30 @@ impl AgentGrid {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::insert;
+
+    #[test]
+    fn insert_keeps_rvo2_order_and_shrinks_to_the_farthest_kept() {
+        let mut out = Vec::new();
+        // Index order, as the brute force visits: equal distances keep
+        // insertion order and a full list rejects an equal-distance newcomer.
+        for (d, j) in [(4.0, 0), (1.0, 1), (4.0, 2), (2.0, 3), (4.0, 4), (0.5, 5)] {
+            insert(&mut out, 3, d, j);
+        }
+        assert_eq!(out, vec![(0.5, 5), (1.0, 1), (2.0, 3)]);
+        // Another visiting order gives the same list.
+        let mut other = Vec::new();
+        for (d, j) in [(0.5, 5), (4.0, 4), (2.0, 3), (4.0, 2), (1.0, 1), (4.0, 0)] {
+            insert(&mut other, 3, d, j);
+        }
+        assert_eq!(out, other);
+        let mut ties = Vec::new();
+        for j in [3, 1, 2, 0] {
+            insert(&mut ties, 2, 1.0, j);
+        }
+        assert_eq!(ties, vec![(1.0, 0), (1.0, 1)]);
+    }
+}

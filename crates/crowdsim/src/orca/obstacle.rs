@@ -165,11 +165,11 @@ impl Obstacles {
             let mut right_size = 0;
             let i1 = self.vertices[obstacles[i]];
             let i2 = self.vertices[i1.next];
-            for j in 0..n {
+            for (j, &j1_id) in obstacles.iter().enumerate() {
                 if i == j {
                     continue;
                 }
-                let j1 = self.vertices[obstacles[j]];
+                let j1 = self.vertices[j1_id];
                 let j2 = self.vertices[j1.next];
                 let j1_left = left_of(i1.point, i2.point, j1.point);
                 let j2_left = left_of(i1.point, i2.point, j2.point);

@@ -166,7 +166,7 @@ pub fn obstacle_lines(
         }
 
         // Otherwise the nearest of the cut-off segment and the two legs.
-        let dist_sq_cutoff = if t < 0.0 || t > 1.0 || same_vertex {
+        let dist_sq_cutoff = if !(0.0..=1.0).contains(&t) || same_vertex {
             f64::INFINITY
         } else {
             (velocity - (left_cutoff + t * cutoff_vec)).norm_squared()
