@@ -138,6 +138,12 @@ def test_lookahead_and_orca_errors(vec):
     raises(ValueError, "source", vec.orca_actions, 0.1, "telepathy")
 
 
+def test_crowded_scenario_is_a_value_error():
+    env = CrowdNavVectorEnv(1, num_humans=40, circle_radius=0.5)
+    e = raises(ValueError, "could not place human", env.reset, seed=0)
+    assert "crowded" in str(e)
+
+
 def test_not_reset_is_a_clear_error():
     raw = _crowdsim.BatchEnv({}, 2)
     raises(RuntimeError, "reset", raw.step_discrete, np.zeros(2, dtype=np.int64))

@@ -25,6 +25,10 @@ pub fn crowd_error(e: CrowdError, arg: &str) -> PyErr {
         CrowdError::EpisodeEnded { .. } | CrowdError::NotReset { .. } => {
             PyRuntimeError::new_err(e.to_string())
         }
+        // These name their cause themselves (a crowded scenario, or the argument).
+        CrowdError::ScenarioGeneration { .. } | CrowdError::InvalidArgument { .. } => {
+            PyValueError::new_err(e.to_string())
+        }
         other => PyValueError::new_err(format!("{arg}: {other}")),
     }
 }
