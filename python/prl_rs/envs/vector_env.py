@@ -180,7 +180,7 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
     def pop_episode_records(self) -> dict[str, np.ndarray]:
         """Columns (equal-length arrays) of the episodes finished since the last call:
         env_index, seed, event, time, path_length, min_separation, discomfort_steps, steps,
-        discounted_return."""
+        discounted_return. Records accumulate in Rust (under 100 bytes each) until popped."""
         return self.sim.take_finished()
 
     def discrete_action_set(self) -> np.ndarray:
