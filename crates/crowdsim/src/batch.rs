@@ -481,6 +481,18 @@ impl BatchEnv {
         human: usize,
         state: HumanState,
     ) -> Result<(), CrowdError> {
+        let ok = sane_state(
+            [state.position, state.velocity, state.goal],
+            state.theta,
+            state.radius,
+            state.v_pref,
+        );
+        if !ok {
+            return Err(CrowdError::InvalidArgument {
+                what: "state",
+                message: "human state must be finite with radius > 0 and v_pref > 0".into(),
+            });
+        }
         let hd = self.world.config.num_humans * self.world.human_dim;
         let h = self.world.config.num_humans;
         let num_envs = self.envs.len();
@@ -510,6 +522,18 @@ impl BatchEnv {
         index: usize,
         state: RobotState,
     ) -> Result<(), CrowdError> {
+        let ok = sane_state(
+            [state.position, state.velocity, state.goal],
+            state.theta,
+            state.radius,
+            state.v_pref,
+        );
+        if !ok {
+            return Err(CrowdError::InvalidArgument {
+                what: "state",
+                message: "robot state must be finite with radius > 0 and v_pref > 0".into(),
+            });
+        }
         let hd = self.world.config.num_humans * self.world.human_dim;
         let num_envs = self.envs.len();
         let env = self
@@ -524,6 +548,16 @@ impl BatchEnv {
         );
         Ok(())
     }
+}
+
+/// A hand-set agent state: finite, with positive radius and v_pref.
+fn sane_state(vectors: [crate::Vec2; 3], theta: f64, radius: f64, v_pref: f64) -> bool {
+    vectors.iter().all(|v| v.x.is_finite() && v.y.is_finite())
+        && theta.is_finite()
+        && radius.is_finite()
+        && radius > 0.0
+        && v_pref.is_finite()
+        && v_pref > 0.0
 }
 
 pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), CrowdError> {

@@ -245,6 +245,15 @@ fn bad_inputs_are_errors_not_panics() {
     assert!(env
         .orca_robot_actions(0.0, crowdsim::VelocitySource::Oracle, &mut out[..4])
         .is_err());
+    let mut bad = env.oracle_human_states(0).unwrap()[0];
+    bad.velocity.x = f64::NAN;
+    assert!(matches!(
+        env.oracle_set_human_state(0, 0, bad),
+        Err(CrowdError::InvalidArgument { .. })
+    ));
+    let mut bad_robot = env.robot_state(0).unwrap();
+    bad_robot.radius = -1.0;
+    assert!(env.oracle_set_robot_state(0, bad_robot).is_err());
     // Nothing stepped on error: step counters are still 0.
     assert_eq!(env.episode_steps(), vec![0, 0, 0]);
 }
