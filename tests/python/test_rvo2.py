@@ -8,7 +8,10 @@ at least 99.5% of velocities and positions within 1e-3 (the Rust test's).
 
 import json
 import math
+import threading
+import time
 
+import numpy as np
 import pytest
 
 from prl_rs import rvo2
@@ -247,3 +250,31 @@ def test_bad_values_name_the_argument():
         sim.addObstacle([(0.0, 0.0)])
     with pytest.raises(TypeError, match=r"vertices\[1\]"):
         sim.addObstacle([(0.0, 0.0), "x"])
+
+
+def test_do_step_releases_the_gil():
+    """While one thread is inside a long doStep, another thread keeps running Python.
+
+    With the GIL held no bytecode could run in the main thread during the call, so
+    the count of main-thread timestamps strictly inside it would be zero."""
+    sim = rvo2.PyRVOSimulator(0.25, 5.0, 10, 5.0, 5.0, 0.3, 1.0)
+    for i in range(20000):  # about 40 ms per doStep on the 2-core machine
+        sim.addAgent((float(i % 141), float(i // 141)))
+        sim.setAgentPrefVelocity(i, (1.0 if i % 2 else -1.0, 0.0))
+    spans = []
+
+    def work():
+        for _ in range(3):
+            start = time.perf_counter()
+            sim.doStep()
+            spans.append((start, time.perf_counter()))
+
+    stamps = []
+    worker = threading.Thread(target=work)
+    worker.start()
+    while worker.is_alive():
+        stamps.append(time.perf_counter())
+    worker.join()
+    t = np.array(stamps)
+    inside = sum(int(((t > a + 0.002) & (t < b - 0.002)).sum()) for a, b in spans)
+    assert inside > 0, "no Python ran in the main thread while doStep ran"
