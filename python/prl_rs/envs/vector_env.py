@@ -123,7 +123,7 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
             self.sim.disable_autoreset()
         self._was_reset = True
         obs = {"robot": self.sim.robot_obs(), "humans": self.sim.human_obs()}
-        return obs, {"seed": seeds}
+        return obs, {"seed": self.sim.seeds()}
 
     def step(self, actions: Any):
         if not self._was_reset:
