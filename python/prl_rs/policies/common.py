@@ -17,7 +17,8 @@ def mlp(input_dim: int, dims: Sequence[int], last_relu: bool = False) -> nn.Sequ
     for i, width in enumerate(dims):
         layers.append(nn.Linear(prev, int(width)))
         if i < len(dims) - 1 or last_relu:
-            layers.append(nn.ReLU())
+            # In place: saves a pass over the widest activations; autograd-safe after Linear.
+            layers.append(nn.ReLU(inplace=True))
         prev = int(width)
     return nn.Sequential(*layers)
 
@@ -75,5 +76,5 @@ class MeanContextScore(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = self.first(x) + self.first_mean(x.mean(dim=-2, keepdim=True))
         if self.rest is not None:
-            h = self.rest(torch.relu(h))
+            h = self.rest(torch.relu_(h))
         return h.squeeze(-1)

@@ -84,9 +84,12 @@ class PRL(ValueNetwork):
                 f"got {tuple(features.shape)}"
             )
 
-    def _decide(self, newest: torch.Tensor, eps_new: torch.Tensor, hs: torch.Tensor):
+    def _decide(self, newest: torch.Tensor, eps_new: torch.Tensor, hs: torch.Tensor,
+                scores: torch.Tensor | None = None):
         """Attention over frames hs (..., k, hidden) and the value head."""
-        weights = torch.softmax(self.attention(hs).squeeze(-1), dim=-1)
+        if scores is None:
+            scores = self.attention(hs).squeeze(-1)
+        weights = torch.softmax(scores, dim=-1)
         belief = (weights[..., None] * hs).sum(dim=-2)
         robot = newest[..., 0, :ROBOT_FEATURES]
         value = self.decision(torch.cat([robot, eps_new, belief], dim=-1)).squeeze(-1)
@@ -114,9 +117,13 @@ class PRL(ValueNetwork):
             hs_c, _ = self.lstm(eps_c.reshape(n * a, 1, -1), (h, c))
             hs_c = hs_c.reshape(n, a, 1, -1)
             hs = torch.cat([hs_h[:, None].expand(n, a, k - 1, hs_h.shape[-1]), hs_c], dim=2)
+            # The shared frames are scored once per env, the candidate frame per candidate.
+            s_h = self.attention(hs_h).squeeze(-1)[:, None].expand(n, a, k - 1)
+            scores = torch.cat([s_h, self.attention(hs_c).squeeze(-1)], dim=-1)
         else:
             hs, _ = self.lstm(eps_c.reshape(n * a, 1, -1))
             hs = hs.reshape(n, a, 1, -1)
-        value, weights = self._decide(cand, eps_c, hs)
+            scores = None
+        value, weights = self._decide(cand, eps_c, hs, scores)
         self.last_attention = weights.detach()  # (N, A, k)
         return value

@@ -46,7 +46,7 @@ DEFAULTS: dict[str, Any] = {
         "lr": 0.001,
         "momentum": 0.9,
         "batch_size": 100,
-        "updates_per_episode": 50,  # CrowdNav 100; see docs/design.md
+        "updates_per_episode": 10,  # CrowdNav 100; see docs/design.md
         "replay_capacity": 100000,
         "target_update_episodes": 50,
         "epsilon_start": 0.5,
