@@ -62,6 +62,8 @@ def test_raw_batch_config_errors():
     raises(ValueError, "bogus", _crowdsim.BatchEnv, {"bogus": 1}, 1)
     raises(ValueError, "<json>", _crowdsim.BatchEnv, "not json", 1)
     raises(TypeError, "config", _crowdsim.BatchEnv, 42, 1)
+    raises(ValueError, "finite", _crowdsim.BatchEnv, {"time_step": float("nan")}, 1)
+    raises(TypeError, "JSON", _crowdsim.BatchEnv, {"num_humans": object()}, 1)
     raises(ValueError, "num_threads", _crowdsim.BatchEnv, {}, 1, -1)
 
 

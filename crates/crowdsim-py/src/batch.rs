@@ -26,11 +26,22 @@ pub fn config_from_py(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyRe
         None => "{}".to_string(),
         Some(c) if c.is_none() => "{}".to_string(),
         Some(c) if c.is_instance_of::<PyString>() => c.extract()?,
-        Some(c) if c.is_instance_of::<PyDict>() => py
-            .import("json")?
-            .call_method1("dumps", (c,))
-            .map_err(|e| PyTypeError::new_err(format!("config is not JSON-serialisable: {e}")))?
-            .extract()?,
+        Some(c) if c.is_instance_of::<PyDict>() => {
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("allow_nan", false)?;
+            py.import("json")?
+                .call_method("dumps", (c,), Some(&kwargs))
+                .map_err(|e| {
+                    if e.is_instance_of::<PyValueError>(py) {
+                        PyValueError::new_err(format!(
+                            "config values must be finite (JSON has no NaN/inf): {e}"
+                        ))
+                    } else {
+                        PyTypeError::new_err(format!("config is not JSON-serialisable: {e}"))
+                    }
+                })?
+                .extract()?
+        }
         Some(c) => {
             return Err(PyTypeError::new_err(format!(
                 "config must be a dict, a JSON string or None, got {}",
