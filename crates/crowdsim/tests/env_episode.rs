@@ -405,3 +405,38 @@ fn twenty_humans_fit_the_default_circle_and_square() {
         assert!(!env.take_finished().is_empty());
     }
 }
+
+/// A human walks at a robot standing in its way: with the robot invisible it
+/// walks into it, with the robot visible it goes around.
+fn human_meets_standing_robot(robot_visible: bool) -> (u8, f64) {
+    let config = EnvConfig {
+        num_humans: 1,
+        robot_visible,
+        ..EnvConfig::default()
+    };
+    let mut env = single(config, 8);
+    place_robot(&mut env, 0, Vec2::new(0.0, 0.0), Vec2::new(9.0, 0.0));
+    let human = HumanState {
+        goal: Vec2::new(0.0, -6.0),
+        ..standing(Vec2::new(0.0, 3.0), 0.3)
+    };
+    env.oracle_set_human_state(0, 0, human).unwrap();
+    let mut min_dmin = f64::INFINITY;
+    for _ in 0..40 {
+        env.step_discrete(&[0]).unwrap();
+        min_dmin = min_dmin.min(env.dmin()[0]);
+        if env.event()[0] != 0 {
+            return (env.event()[0], min_dmin);
+        }
+    }
+    (0, min_dmin)
+}
+
+#[test]
+fn visible_robot_is_avoided_invisible_is_not() {
+    let (event, _) = human_meets_standing_robot(false);
+    assert_eq!(event, Event::Collision.as_u8());
+    let (event, dmin) = human_meets_standing_robot(true);
+    assert_eq!(event, Event::Running.as_u8());
+    assert!(dmin >= 0.0, "{dmin}");
+}
