@@ -13,12 +13,24 @@ from prl_rs.evaluate.runner import Trace
 
 
 def make_trace(steps=6, humans=3, attention=True):
-    tr = Trace(seed=1007, goal=np.array([0.0, 4.0]), robot_radius=0.3,
-               human_radii=np.full(humans, 0.3), event=1, time_step=0.25)
+    tr = Trace(
+        seed=1007,
+        goal=np.array([0.0, 4.0]),
+        robot_radius=0.3,
+        human_radii=np.full(humans, 0.3),
+        event=1,
+        time_step=0.25,
+    )
     for t in range(steps + 1):
         tr.robot.append(np.array([0.0, -4.0 + t]))
-        tr.humans.append(np.stack([np.array([np.cos(a), np.sin(a)]) * (4 - t * 0.5)
-                                   for a in np.linspace(0, 2, humans)]))
+        tr.humans.append(
+            np.stack(
+                [
+                    np.array([np.cos(a), np.sin(a)]) * (4 - t * 0.5)
+                    for a in np.linspace(0, 2, humans)
+                ]
+            )
+        )
     for t in range(steps):
         w = np.exp(np.arange(4) * (t + 1) / steps)
         tr.attention.append(w / w.sum() if attention else None)
@@ -74,31 +86,66 @@ def write_log(path, rows, columns):
 
 
 def test_plot_runs_png_and_svg(tmp_path):
-    cols = ["phase", "episode", "success_rate", "collision_rate", "timeout_rate", "reward",
-            "nav_time", "loss", "epsilon"]
+    cols = [
+        "phase",
+        "episode",
+        "success_rate",
+        "collision_rate",
+        "timeout_rate",
+        "reward",
+        "nav_time",
+        "loss",
+        "epsilon",
+    ]
     for k, name in enumerate(("seed0", "seed1")):
         d = tmp_path / name
         d.mkdir()
         rows = [{"phase": "il", "episode": 0, "success_rate": 0.4}]
-        rows += [{"phase": "train", "episode": 10 * (i + 1), "success_rate": i / 20,
-                  "collision_rate": 1 - i / 20, "timeout_rate": 0, "reward": 0.1 * i + k,
-                  "nav_time": "" if i == 0 else 12 - i / 10, "loss": 0.1, "epsilon": 0.5}
-                 for i in range(20)]
+        rows += [
+            {
+                "phase": "train",
+                "episode": 10 * (i + 1),
+                "success_rate": i / 20,
+                "collision_rate": 1 - i / 20,
+                "timeout_rate": 0,
+                "reward": 0.1 * i + k,
+                "nav_time": "" if i == 0 else 12 - i / 10,
+                "loss": 0.1,
+                "epsilon": 0.5,
+            }
+            for i in range(20)
+        ]
         write_log(d / "log.csv", rows, cols)
     # a log without reward and navigation time columns still plots
     d = tmp_path / "sparse"
     d.mkdir()
-    write_log(d / "log.csv", [{"episode": i, "success_rate": 0.5} for i in range(5)],
-              ["episode", "success_rate"])
-    assert plot.main([str(tmp_path / "seed0"), str(tmp_path / "seed1"), str(d),
-                      "--out", str(tmp_path / "fig" / "curves"), "--smooth", "5"]) == 0
+    write_log(
+        d / "log.csv",
+        [{"episode": i, "success_rate": 0.5} for i in range(5)],
+        ["episode", "success_rate"],
+    )
+    assert (
+        plot.main(
+            [
+                str(tmp_path / "seed0"),
+                str(tmp_path / "seed1"),
+                str(d),
+                "--out",
+                str(tmp_path / "fig" / "curves"),
+                "--smooth",
+                "5",
+            ]
+        )
+        == 0
+    )
     for ext in (".png", ".svg"):
         assert (tmp_path / "fig" / f"curves{ext}").stat().st_size > 1000
 
 
 def test_plot_series_and_smoothing():
     rows = [{"phase": "il", "episode": "0", "reward": "9"}] + [
-        {"phase": "train", "episode": str(i), "reward": str(i)} for i in range(1, 5)]
+        {"phase": "train", "episode": str(i), "reward": str(i)} for i in range(1, 5)
+    ]
     x, y = plot.series(rows, ("reward",))
     assert x.tolist() == [1, 2, 3, 4] and y.tolist() == [1, 2, 3, 4]
     assert plot.series(rows, ("nav_time",)) is None
