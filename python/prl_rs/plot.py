@@ -99,8 +99,13 @@ def smooth(y: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def plot_runs(run_dirs: Sequence[Path], out_stem: Path, labels: Sequence[str] | None = None,
-              window: int = 1, phase: str = "auto") -> list[Path]:
+def plot_runs(
+    run_dirs: Sequence[Path],
+    out_stem: Path,
+    labels: Sequence[str] | None = None,
+    window: int = 1,
+    phase: str = "auto",
+) -> list[Path]:
     if not run_dirs:
         raise ValueError("no run directories given")
     if labels is not None and len(labels) != len(run_dirs):
@@ -125,8 +130,15 @@ def plot_runs(run_dirs: Sequence[Path], out_stem: Path, labels: Sequence[str] | 
             if drawn:
                 ax.legend(fontsize=8)
             else:
-                ax.text(0.5, 0.5, f"no {names[0]} in the logs", ha="center", va="center",
-                        transform=ax.transAxes, color="gray")
+                ax.text(
+                    0.5,
+                    0.5,
+                    f"no {names[0]} in the logs",
+                    ha="center",
+                    va="center",
+                    transform=ax.transAxes,
+                    color="gray",
+                )
         note = f" (moving average over {window} log rows)" if window > 1 else ""
         fig.suptitle(f"Training curves{note}")
         fig.tight_layout()
@@ -144,16 +156,34 @@ def plot_runs(run_dirs: Sequence[Path], out_stem: Path, labels: Sequence[str] | 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m prl_rs.plot", description=__doc__.split("\n")[0])
-    p.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR",
-                   help="training run dirs (or their log.csv files)")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE_STEM",
-                   help="output path without extension (.png and .svg are written)")
+    p.add_argument(
+        "runs",
+        nargs="+",
+        type=Path,
+        metavar="RUN_DIR",
+        help="training run dirs (or their log.csv files)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="FILE_STEM",
+        help="output path without extension (.png and .svg are written)",
+    )
     p.add_argument("--labels", nargs="+", default=None, help="legend names, one per run")
-    p.add_argument("--smooth", type=int, default=1, metavar="WINDOW",
-                   help="moving-average window in log rows (default 1: raw)")
-    p.add_argument("--phase", default="auto",
-                   help="rows whose phase column has this value (default auto: 'train' or "
-                   "'rl' rows when the log has them; 'all' for every row)")
+    p.add_argument(
+        "--smooth",
+        type=int,
+        default=1,
+        metavar="WINDOW",
+        help="moving-average window in log rows (default 1: raw)",
+    )
+    p.add_argument(
+        "--phase",
+        default="auto",
+        help="rows whose phase column has this value (default auto: 'train' or "
+        "'rl' rows when the log has them; 'all' for every row)",
+    )
     args = p.parse_args(argv)
     try:
         paths = plot_runs(args.runs, args.out, args.labels, args.smooth, args.phase)

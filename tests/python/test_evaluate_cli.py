@@ -331,11 +331,33 @@ def tiny_run(tmp_path_factory):
     """A P-RL run from `python -m prl_rs.train --config quick` cut to a few episodes."""
     train = pytest.importorskip("prl_rs.train.__main__")
     run = tmp_path_factory.mktemp("runs") / "prl-tiny"
-    rc = train.main(["--policy", "prl", "--config", "quick", "--out", str(run),
-                     "--il-episodes", "4", "--episodes", "4", "--no-progress",
-                     "--set", "il.epochs=1", "--set", "il.parallel_envs=4",
-                     "--set", "train.parallel_envs=4", "--set", "rl.updates_per_episode=1",
-                     "--set", "validation.episodes=2", "--set", "validation.every_episodes=4"])
+    rc = train.main(
+        [
+            "--policy",
+            "prl",
+            "--config",
+            "quick",
+            "--out",
+            str(run),
+            "--il-episodes",
+            "4",
+            "--episodes",
+            "4",
+            "--no-progress",
+            "--set",
+            "il.epochs=1",
+            "--set",
+            "il.parallel_envs=4",
+            "--set",
+            "train.parallel_envs=4",
+            "--set",
+            "rl.updates_per_episode=1",
+            "--set",
+            "validation.episodes=2",
+            "--set",
+            "validation.every_episodes=4",
+        ]
+    )
     assert rc in (0, None) and (run / "model.pt").is_file()
     return run
 
@@ -349,16 +371,31 @@ def test_cli_on_a_tiny_training_run(tiny_run, tmp_path):
     assert data["env_config"]["observability"] == "partial"
     # two runs aggregate (the same run twice: spread 0)
     out = tmp_path / "agg"
-    assert main(["--run", str(tiny_run), "--run", str(tiny_run), "--cases", "4",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["--run", str(tiny_run), "--run", str(tiny_run), "--cases", "4", "--out", str(out)])
+        == 0
+    )
     agg = json.loads((out / "metrics.json").read_text())["aggregate"]
     assert agg["success_rate"]["std"] == 0.0 and agg["success_rate"]["n"] == 2
     # the comparison table finds RUN/eval/metrics.json
     assert main(["--compare", str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
     assert "| P-RL |" in (tmp_path / "cmp" / "table1.md").read_text()
     # a partial-observability network cannot be fed full observations
-    assert main(["--run", str(tiny_run), "--cases", "2", "--observability", "full",
-                 "--out", str(tmp_path / "full")]) == 2
+    assert (
+        main(
+            [
+                "--run",
+                str(tiny_run),
+                "--cases",
+                "2",
+                "--observability",
+                "full",
+                "--out",
+                str(tmp_path / "full"),
+            ]
+        )
+        == 2
+    )
 
 
 @needs_env
@@ -369,10 +406,15 @@ def test_render_a_tiny_prl_run_with_attention(tiny_run, tmp_path):
 
     out = tmp_path / "case0.gif"
     # a 3 s time limit keeps the GIF short (at most 13 frames)
-    assert main(["--run", str(tiny_run), "--render", "0", "--out", str(out),
-                 "--set", "time_limit=3.0"]) == 0
-    records, traces = run_cases(load_agent(tiny_run), {"time_limit": 3.0}, [1000],
-                                trace_seeds=[1000])
+    assert (
+        main(
+            ["--run", str(tiny_run), "--render", "0", "--out", str(out), "--set", "time_limit=3.0"]
+        )
+        == 0
+    )
+    records, traces = run_cases(
+        load_agent(tiny_run), {"time_limit": 3.0}, [1000], trace_seeds=[1000]
+    )
     assert all(a is not None and a.shape == (4,) for a in traces[1000].attention)
     with Image.open(out) as im:
         assert im.n_frames == records[0]["steps"] + 1

@@ -158,12 +158,21 @@ class OrcaPolicy(_Baseline):
             from prl_rs import rvo2
 
             sim = rvo2.PyRVOSimulator(
-                self.time_step, ORCA_NEIGHBOR_DIST, ORCA_MAX_NEIGHBORS, ORCA_TIME_HORIZON,
-                ORCA_TIME_HORIZON_OBST, float(robot[7]), float(robot[8]),
+                self.time_step,
+                ORCA_NEIGHBOR_DIST,
+                ORCA_MAX_NEIGHBORS,
+                ORCA_TIME_HORIZON,
+                ORCA_TIME_HORIZON_OBST,
+                float(robot[7]),
+                float(robot[8]),
             )
             pad = ORCA_RADIUS_PAD + self.safety_space
-            params = (ORCA_NEIGHBOR_DIST, ORCA_MAX_NEIGHBORS, ORCA_TIME_HORIZON,
-                      ORCA_TIME_HORIZON_OBST)
+            params = (
+                ORCA_NEIGHBOR_DIST,
+                ORCA_MAX_NEIGHBORS,
+                ORCA_TIME_HORIZON,
+                ORCA_TIME_HORIZON_OBST,
+            )
             sim.addAgent((0.0, 0.0), *params, float(robot[7]) + pad, float(robot[8]), (0.0, 0.0))
             r_col = humans.shape[-1] - 1
             for h in humans:
@@ -184,10 +193,13 @@ class OrcaPolicy(_Baseline):
             backend = "env" if hasattr(env, "orca_actions") else "rvo2"
         if backend == "env":
             source = self.velocity_source(humans)
-            vel = np.asarray(env.orca_actions(
-                safety_space=self.safety_space,
-                source="oracle" if source == "observed" else "finite_difference",
-            ), dtype=np.float64).reshape(-1, 2)
+            vel = np.asarray(
+                env.orca_actions(
+                    safety_space=self.safety_space,
+                    source="oracle" if source == "observed" else "finite_difference",
+                ),
+                dtype=np.float64,
+            ).reshape(-1, 2)
             if self.kinematics == "holonomic":
                 return vel
             return to_action(robot, vel, self.kinematics, self.rotation_limit)

@@ -45,58 +45,126 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=__doc__.split("Examples::", 1)[1],
     )
     what = p.add_argument_group("what to evaluate (one of)")
-    what.add_argument("--run", action="append", type=Path, default=[], metavar="DIR",
-                      help="training run dir (agent via prl_rs.policies.load_agent, env config "
-                      "from DIR/config.toml); repeat to aggregate runs (mean ± std)")
-    what.add_argument("--policy", choices=sorted(BASELINES),
-                      help="non-learned baseline robot instead of a run")
-    what.add_argument("--compare", nargs="+", type=Path, metavar="DIR",
-                      help="print Table 1 from eval output dirs or run dirs (their eval/)")
+    what.add_argument(
+        "--run",
+        action="append",
+        type=Path,
+        default=[],
+        metavar="DIR",
+        help="training run dir (agent via prl_rs.policies.load_agent, env config "
+        "from DIR/config.toml); repeat to aggregate runs (mean ± std)",
+    )
+    what.add_argument(
+        "--policy", choices=sorted(BASELINES), help="non-learned baseline robot instead of a run"
+    )
+    what.add_argument(
+        "--compare",
+        nargs="+",
+        type=Path,
+        metavar="DIR",
+        help="print Table 1 from eval output dirs or run dirs (their eval/)",
+    )
 
     cases = p.add_argument_group("test cases")
-    cases.add_argument("--cases", type=int, default=DEFAULT_CASES,
-                       help=f"number of test cases (default {DEFAULT_CASES})")
-    cases.add_argument("--offset", type=int, default=0,
-                       help="first case index (case i uses seed 1000 + i)")
-    cases.add_argument("--seeds", type=str, default=None,
-                       help="explicit comma-separated seed list (overrides --cases/--offset)")
+    cases.add_argument(
+        "--cases",
+        type=int,
+        default=DEFAULT_CASES,
+        help=f"number of test cases (default {DEFAULT_CASES})",
+    )
+    cases.add_argument(
+        "--offset", type=int, default=0, help="first case index (case i uses seed 1000 + i)"
+    )
+    cases.add_argument(
+        "--seeds",
+        type=str,
+        default=None,
+        help="explicit comma-separated seed list (overrides --cases/--offset)",
+    )
 
     env = p.add_argument_group("environment overrides (generalisation tests)")
     env.add_argument("--scenario", choices=["circle_crossing", "square_crossing", "mixed"])
     env.add_argument("--num-humans", type=int)
     env.add_argument("--observability", choices=["partial", "full"])
-    env.add_argument("--robot-visible", action=argparse.BooleanOptionalAction, default=None,
-                     help="humans avoid the robot (--no-robot-visible: they ignore it)")
+    env.add_argument(
+        "--robot-visible",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="humans avoid the robot (--no-robot-visible: they ignore it)",
+    )
     env.add_argument("--kinematics", choices=["holonomic", "unicycle"])
-    env.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="any env config field, value in TOML syntax (repeatable)")
+    env.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any env config field, value in TOML syntax (repeatable)",
+    )
 
     base = p.add_argument_group("baselines")
-    base.add_argument("--safety-space", type=float, default=DEFAULT_SAFETY_SPACE,
-                      help="ORCA robot safety space in m (default 0: CrowdNav's test setting)")
-    base.add_argument("--orca-velocities", choices=["auto", "observed", "finite_difference"],
-                      default="auto", help="how ORCA gets human velocities: auto = observed "
-                      "(oracle) under full observability, finite differences under partial")
-    base.add_argument("--orca-backend", choices=BACKENDS, default="auto",
-                      help="env: the simulator's batched ORCA; rvo2: Python over prl_rs.rvo2 "
-                      "(a cross-check); auto: env when available")
+    base.add_argument(
+        "--safety-space",
+        type=float,
+        default=DEFAULT_SAFETY_SPACE,
+        help="ORCA robot safety space in m (default 0: CrowdNav's test setting)",
+    )
+    base.add_argument(
+        "--orca-velocities",
+        choices=["auto", "observed", "finite_difference"],
+        default="auto",
+        help="how ORCA gets human velocities: auto = observed "
+        "(oracle) under full observability, finite differences under partial",
+    )
+    base.add_argument(
+        "--orca-backend",
+        choices=BACKENDS,
+        default="auto",
+        help="env: the simulator's batched ORCA; rvo2: Python over prl_rs.rvo2 "
+        "(a cross-check); auto: env when available",
+    )
 
     out = p.add_argument_group("output")
-    out.add_argument("--out", type=Path, default=None,
-                     help="output dir (default RUN/eval or runs/eval-POLICY); with --render "
-                     "the animation file (.gif, or .mp4 with ffmpeg)")
+    out.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output dir (default RUN/eval or runs/eval-POLICY); with --render "
+        "the animation file (.gif, or .mp4 with ffmpeg)",
+    )
     out.add_argument("--label", default=None, help="name shown in tables")
-    out.add_argument("--gamma", type=float, default=None,
-                     help="discount of the reported return (default: the run's [train] gamma, "
-                     f"else the env config's, else {DEFAULT_GAMMA})")
-    out.add_argument("--render", type=int, default=None, metavar="CASE",
-                     help="animate test case CASE (seed 1000 + CASE) instead of a table")
-    out.add_argument("--fps", type=float, default=None, help="animation frames per second "
-                     "(default real time, 1/time_step)")
-    out.add_argument("--trajectory-png", type=str, default=None, metavar="CASES",
-                     help="also write trajectory PNGs of these comma-separated cases")
-    out.add_argument("--chunk", type=int, default=None,
-                     help="episodes per batch (default all cases in one batch)")
+    out.add_argument(
+        "--gamma",
+        type=float,
+        default=None,
+        help="discount of the reported return (default: the run's [train] gamma, "
+        f"else the env config's, else {DEFAULT_GAMMA})",
+    )
+    out.add_argument(
+        "--render",
+        type=int,
+        default=None,
+        metavar="CASE",
+        help="animate test case CASE (seed 1000 + CASE) instead of a table",
+    )
+    out.add_argument(
+        "--fps",
+        type=float,
+        default=None,
+        help="animation frames per second (default real time, 1/time_step)",
+    )
+    out.add_argument(
+        "--trajectory-png",
+        type=str,
+        default=None,
+        metavar="CASES",
+        help="also write trajectory PNGs of these comma-separated cases",
+    )
+    out.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        help="episodes per batch (default all cases in one batch)",
+    )
     out.add_argument("--threads", type=int, default=0, help="simulator threads (0 = all)")
     return p
 
@@ -105,8 +173,9 @@ def _int_list(text: str, name: str) -> list[int]:
     try:
         vals = [int(x) for x in text.replace(" ", "").split(",") if x]
     except ValueError:
-        raise ValueError(f"{name} must be a comma-separated list of integers, got {text!r}") \
-            from None
+        raise ValueError(
+            f"{name} must be a comma-separated list of integers, got {text!r}"
+        ) from None
     if not vals or min(vals) < 0:
         raise ValueError(f"{name} must list non-negative integers, got {text!r}")
     return vals
@@ -121,8 +190,15 @@ def _seeds(args) -> list[int]:
 class _Source:
     """One thing to evaluate: a run dir or a baseline, with its env config."""
 
-    def __init__(self, name: str, source: str, method: str, base_config: dict[str, Any],
-                 gamma: float, make_policy):
+    def __init__(
+        self,
+        name: str,
+        source: str,
+        method: str,
+        base_config: dict[str, Any],
+        gamma: float,
+        make_policy,
+    ):
         self.name, self.source, self.method = name, source, method
         self.base_config, self.gamma, self.make_policy = base_config, gamma, make_policy
 
@@ -137,12 +213,25 @@ def _sources(args) -> list[_Source]:
         gamma = args.gamma  # None: the env config's gamma (resolved later)
 
         def make(cfg, name=args.policy):
-            return make_baseline(name, cfg, **({} if name == "straight" else {
-                "safety_space": args.safety_space, "velocities": args.orca_velocities,
-                "backend": args.orca_backend}))
+            return make_baseline(
+                name,
+                cfg,
+                **(
+                    {}
+                    if name == "straight"
+                    else {
+                        "safety_space": args.safety_space,
+                        "velocities": args.orca_velocities,
+                        "backend": args.orca_backend,
+                    }
+                ),
+            )
 
-        out.append(_Source(args.policy, f"baseline:{args.policy}",
-                           METHOD_NAMES[args.policy], {}, gamma, make))
+        out.append(
+            _Source(
+                args.policy, f"baseline:{args.policy}", METHOD_NAMES[args.policy], {}, gamma, make
+            )
+        )
         return out
     for run_dir in args.run:
         run_cfg = read_run_config(run_dir)
@@ -154,8 +243,16 @@ def _sources(args) -> list[_Source]:
 
             return _check_agent(load_agent(run_dir), cfg, run_dir)
 
-        out.append(_Source(run_name(run_dir), str(run_dir), METHOD_NAMES.get(policy, policy or
-                           run_name(run_dir)), env_config_of_run(run_cfg), gamma, make))
+        out.append(
+            _Source(
+                run_name(run_dir),
+                str(run_dir),
+                METHOD_NAMES.get(policy, policy or run_name(run_dir)),
+                env_config_of_run(run_cfg),
+                gamma,
+                make,
+            )
+        )
     return out
 
 
@@ -218,24 +315,32 @@ def cmd_render(args, console: Console) -> int:
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"--out for --render must end in .gif or .mp4, got {out}")
     render._writer(out, 1.0)  # fail fast (e.g. .mp4 without ffmpeg) before simulating
-    _, traces = evaluate_policy(src.make_policy(cfg), cfg, [seed], name=src.name,
-                                  source=src.source, gamma=src.gamma, num_threads=args.threads,
-                                  trace_seeds=[seed])
+    _, traces = evaluate_policy(
+        src.make_policy(cfg),
+        cfg,
+        [seed],
+        name=src.name,
+        source=src.source,
+        gamma=src.gamma,
+        num_threads=args.threads,
+        trace_seeds=[seed],
+    )
     trace = traces[seed]
     label = args.label or src.method
     render.animate(trace, out, label=label, fps=args.fps)
     png = render.trajectory_png(trace, out.with_suffix(".png"), label=label)
-    console.print(f"case {args.render} (seed {seed}): {len(trace.robot)} frames, "
-                  f"{EVENT_NAMES.get(trace.event, trace.event)}; wrote {out} "
-                  f"and {png}")
+    console.print(
+        f"case {args.render} (seed {seed}): {len(trace.robot)} frames, "
+        f"{EVENT_NAMES.get(trace.event, trace.event)}; wrote {out} "
+        f"and {png}"
+    )
     return 0
 
 
 def cmd_evaluate(args, console: Console) -> int:
     sources = _sources(args)
     seeds = _seeds(args)
-    traj_cases = _int_list(args.trajectory_png, "--trajectory-png") if args.trajectory_png \
-        else []
+    traj_cases = _int_list(args.trajectory_png, "--trajectory-png") if args.trajectory_png else []
     traj_seeds = [TEST_SEED_OFFSET + c for c in traj_cases]
     out = args.out or _default_out(args, sources)
     runs, cfg = [], None
@@ -246,12 +351,22 @@ def cmd_evaluate(args, console: Console) -> int:
         cfg = cfg_i
         missing = [s for s in traj_seeds if s not in seeds]
         if missing:
-            raise ValueError(f"--trajectory-png cases {[s - TEST_SEED_OFFSET for s in missing]} "
-                             "are not among the evaluated cases")
+            raise ValueError(
+                f"--trajectory-png cases {[s - TEST_SEED_OFFSET for s in missing]} "
+                "are not among the evaluated cases"
+            )
         with console.status(f"evaluating {src.name} on {len(seeds)} cases"):
-            run, traces = evaluate_policy(src.make_policy(cfg), cfg, seeds, name=src.name,
-                                          source=src.source, gamma=src.gamma, chunk=args.chunk,
-                                          num_threads=args.threads, trace_seeds=traj_seeds)
+            run, traces = evaluate_policy(
+                src.make_policy(cfg),
+                cfg,
+                seeds,
+                name=src.name,
+                source=src.source,
+                gamma=src.gamma,
+                chunk=args.chunk,
+                num_threads=args.threads,
+                trace_seeds=traj_seeds,
+            )
         runs.append(run)
         if traces:
             from prl_rs.evaluate import render
@@ -261,11 +376,25 @@ def cmd_evaluate(args, console: Console) -> int:
                 render.trajectory_png(tr, out / "trajectories" / stem, label=src.method)
     gammas = {s.gamma for s in sources}
     label = args.label or sources[0].method
-    extra = {"policy_args": {"safety_space": args.safety_space,
-                             "orca_velocities": args.orca_velocities}} if args.policy == "orca" \
+    extra = (
+        {
+            "policy_args": {
+                "safety_space": args.safety_space,
+                "orca_velocities": args.orca_velocities,
+            }
+        }
+        if args.policy == "orca"
         else {}
-    result = gather(runs, label=label, method=sources[0].method, config=cfg, seeds=seeds,
-                    gamma=gammas.pop() if len(gammas) == 1 else None, extra=extra)
+    )
+    result = gather(
+        runs,
+        label=label,
+        method=sources[0].method,
+        config=cfg,
+        seeds=seeds,
+        gamma=gammas.pop() if len(gammas) == 1 else None,
+        extra=extra,
+    )
     report.print_result(result, console)
     paths = report.write_outputs(result, out)
     console.print("wrote " + ", ".join(str(p) for p in paths))

@@ -22,8 +22,11 @@ PAPER_TABLE1 = {
     "SARL": (0.79, 0.16, 12.45),
     "P-RL": (0.90, 0.05, 12.21),
 }
-COLUMNS = (("success_rate", "Success rate"), ("collision_rate", "Collision rate"),
-           ("nav_time_mean", "Navigation time"))
+COLUMNS = (
+    ("success_rate", "Success rate"),
+    ("collision_rate", "Collision rate"),
+    ("nav_time_mean", "Navigation time"),
+)
 
 
 def find_metrics(path: Path) -> Path:
@@ -60,9 +63,14 @@ def comparison_rows(groups: dict[str, list[dict[str, Any]]]) -> list[dict[str, A
     for method, runs in groups.items():
         clean = [{k: _num(m.get(k)) for k, _ in COLUMNS} for m in runs]
         agg = aggregate_runs(clean)
-        rows.append({"method": method, "runs": len(runs),
-                     "ours": {k: agg[k] for k, _ in COLUMNS},
-                     "paper": PAPER_TABLE1.get(method)})
+        rows.append(
+            {
+                "method": method,
+                "runs": len(runs),
+                "ours": {k: agg[k] for k, _ in COLUMNS},
+                "paper": PAPER_TABLE1.get(method),
+            }
+        )
     return rows
 
 
@@ -96,8 +104,10 @@ def to_markdown(rows: list[dict[str, Any]]) -> str:
     header, body = table_cells(rows)
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in body]
-    note = ("\n(paper) = figures reported in the P-RL paper's Table 1, for reference only; "
-            "(ours) = this project's evaluation, mean ± std across runs where several.\n")
+    note = (
+        "\n(paper) = figures reported in the P-RL paper's Table 1, for reference only; "
+        "(ours) = this project's evaluation, mean ± std across runs where several.\n"
+    )
     return "\n".join(lines) + "\n" + note
 
 
@@ -105,8 +115,9 @@ def print_comparison(rows: list[dict[str, Any]], console: Console | None = None)
     header, body = table_cells(rows)
     table = Table(title="Table 1: ours beside the paper's reported figures")
     for i, h in enumerate(header):
-        table.add_column(h, justify="left" if i == 0 else "right",
-                         style="dim" if "(paper)" in h else None)
+        table.add_column(
+            h, justify="left" if i == 0 else "right", style="dim" if "(paper)" in h else None
+        )
     for r in body:
         table.add_row(*r)
     (console or Console()).print(table)

@@ -11,20 +11,44 @@ from prl_rs.evaluate.metrics import aggregate_runs, episode_metrics
 from prl_rs.evaluate.runner import run_cases
 
 
-def evaluate_policy(policy, config: Mapping[str, Any], seeds: Sequence[int], *, name: str,
-                    source: str, gamma: float, chunk: int | None = None,
-                    num_threads: int = 0, trace_seeds: Sequence[int] = (),
-                    env_factory=None) -> tuple[dict[str, Any], dict]:
+def evaluate_policy(
+    policy,
+    config: Mapping[str, Any],
+    seeds: Sequence[int],
+    *,
+    name: str,
+    source: str,
+    gamma: float,
+    chunk: int | None = None,
+    num_threads: int = 0,
+    trace_seeds: Sequence[int] = (),
+    env_factory=None,
+) -> tuple[dict[str, Any], dict]:
     kwargs = {} if env_factory is None else {"env_factory": env_factory}
-    records, traces = run_cases(policy, config, seeds, gamma=gamma, chunk=chunk,
-                                num_threads=num_threads, trace_seeds=trace_seeds, **kwargs)
-    run = {"name": name, "source": source, "metrics": episode_metrics(records),
-           "records": records}
+    records, traces = run_cases(
+        policy,
+        config,
+        seeds,
+        gamma=gamma,
+        chunk=chunk,
+        num_threads=num_threads,
+        trace_seeds=trace_seeds,
+        **kwargs,
+    )
+    run = {"name": name, "source": source, "metrics": episode_metrics(records), "records": records}
     return run, traces
 
 
-def gather(runs: list[dict[str, Any]], *, label: str, method: str, config: Mapping[str, Any],
-           seeds: Sequence[int], gamma: float, extra: Mapping[str, Any] | None = None):
+def gather(
+    runs: list[dict[str, Any]],
+    *,
+    label: str,
+    method: str,
+    config: Mapping[str, Any],
+    seeds: Sequence[int],
+    gamma: float,
+    extra: Mapping[str, Any] | None = None,
+):
     """The result dict: per-run metrics, the across-run aggregate, the setting."""
     names = [r["name"] for r in runs]
     if len(set(names)) != len(names):

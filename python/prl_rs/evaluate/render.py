@@ -55,8 +55,15 @@ def _setup_axes(ax, trace: Trace, robot, humans):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if trace.goal is not None:
-        ax.plot(*trace.goal, marker="*", color=GOAL_COLOR, markersize=16, linestyle="None",
-                label="goal", zorder=4)
+        ax.plot(
+            *trace.goal,
+            marker="*",
+            color=GOAL_COLOR,
+            markersize=16,
+            linestyle="None",
+            label="goal",
+            zorder=4,
+        )
 
 
 def _radii(trace: Trace, num: int) -> np.ndarray:
@@ -75,8 +82,7 @@ def _title(trace: Trace, label: str | None) -> str:
     return f"{head}seed {trace.seed} - {ev} after {steps * trace.time_step:.2f} s"
 
 
-def trajectory_png(trace: Trace, path: Path, label: str | None = None,
-                   every: float = 1.0) -> Path:
+def trajectory_png(trace: Trace, path: Path, label: str | None = None, every: float = 1.0) -> Path:
     """Static picture: full paths, and agent discs every `every` seconds with
     the time written beside the robot (CrowdNav's trajectory plot)."""
     robot, humans = _arrays(trace)
@@ -95,12 +101,29 @@ def trajectory_png(trace: Trace, path: Path, label: str | None = None,
         for n, f in enumerate(frames):
             alpha = 0.25 + 0.75 * (n + 1) / len(frames)
             for j in range(humans.shape[1]):
-                ax.add_patch(Circle(humans[f, j], radii[j], fc=colors[j], ec="black", lw=0.5,
-                                    alpha=alpha))
-            ax.add_patch(Circle(robot[f], trace.robot_radius, fc=ROBOT_COLOR, ec="black",
-                                lw=0.8, alpha=alpha, zorder=3))
-            ax.text(robot[f, 0], robot[f, 1], f"{f * trace.time_step:g}", fontsize=7,
-                    ha="center", va="center", zorder=5)
+                ax.add_patch(
+                    Circle(humans[f, j], radii[j], fc=colors[j], ec="black", lw=0.5, alpha=alpha)
+                )
+            ax.add_patch(
+                Circle(
+                    robot[f],
+                    trace.robot_radius,
+                    fc=ROBOT_COLOR,
+                    ec="black",
+                    lw=0.8,
+                    alpha=alpha,
+                    zorder=3,
+                )
+            )
+            ax.text(
+                robot[f, 0],
+                robot[f, 1],
+                f"{f * trace.time_step:g}",
+                fontsize=7,
+                ha="center",
+                va="center",
+                zorder=5,
+            )
         ax.set_title(_title(trace, label), fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
         path = Path(path)
@@ -132,8 +155,9 @@ def _writer(path: Path, fps: float):
     raise ValueError(f"animation output must end in .gif or .mp4, got {path.name!r}")
 
 
-def animate(trace: Trace, path: Path, label: str | None = None, fps: float | None = None,
-            trail: int = 8) -> Path:
+def animate(
+    trace: Trace, path: Path, label: str | None = None, fps: float | None = None, trail: int = 8
+) -> Path:
     """Write the episode as GIF/MP4: one frame per state (steps + 1 frames)."""
     path = Path(path)
     fps = fps if fps is not None else 1.0 / trace.time_step
@@ -150,14 +174,22 @@ def animate(trace: Trace, path: Path, label: str | None = None, fps: float | Non
         _setup_axes(ax, trace, robot, humans)
         colors = _human_colors(humans.shape[1])
         radii = _radii(trace, humans.shape[1])
-        human_discs = [ax.add_patch(Circle(humans[0, j], radii[j], fc=colors[j], ec="black",
-                                           lw=0.5, alpha=0.8)) for j in range(humans.shape[1])]
-        labels = [ax.text(*humans[0, j], str(j), fontsize=7, ha="center", va="center")
-                  for j in range(humans.shape[1])]
-        human_trails = [ax.plot([], [], color=colors[j], lw=1, alpha=0.5)[0]
-                        for j in range(humans.shape[1])]
-        robot_disc = ax.add_patch(Circle(robot[0], trace.robot_radius, fc=ROBOT_COLOR,
-                                         ec="black", lw=1, zorder=3))
+        human_discs = [
+            ax.add_patch(
+                Circle(humans[0, j], radii[j], fc=colors[j], ec="black", lw=0.5, alpha=0.8)
+            )
+            for j in range(humans.shape[1])
+        ]
+        labels = [
+            ax.text(*humans[0, j], str(j), fontsize=7, ha="center", va="center")
+            for j in range(humans.shape[1])
+        ]
+        human_trails = [
+            ax.plot([], [], color=colors[j], lw=1, alpha=0.5)[0] for j in range(humans.shape[1])
+        ]
+        robot_disc = ax.add_patch(
+            Circle(robot[0], trace.robot_radius, fc=ROBOT_COLOR, ec="black", lw=1, zorder=3)
+        )
         robot_trail = ax.plot([], [], color="black", lw=1.5, alpha=0.7)[0]
         clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=10)
         ax.set_title(_title(trace, label), fontsize=10)

@@ -26,8 +26,16 @@ METRIC_LABELS = {
     "min_separation_mean": "Min separation (m)",
 }
 EPISODE_COLUMNS = (
-    "run", "seed", "event", "time", "steps", "discounted_return", "path_length",
-    "min_separation", "danger_steps", "danger_dmin_sum",
+    "run",
+    "seed",
+    "event",
+    "time",
+    "steps",
+    "discounted_return",
+    "path_length",
+    "min_separation",
+    "danger_steps",
+    "danger_dmin_sum",
 )
 
 
@@ -105,8 +113,14 @@ def write_outputs(result: Mapping[str, Any], out_dir: Path) -> list[Path]:
     paths = [out_dir / "metrics.json", out_dir / "metrics.csv", out_dir / "episodes.csv"]
     try:
         paths[0].write_text(json.dumps(_json_safe(result), indent=2) + "\n")
-        scalar_cols = ["num_cases", *SCALAR_METRICS, "nav_time_std", "success_count",
-                       "collision_count", "timeout_count"]
+        scalar_cols = [
+            "num_cases",
+            *SCALAR_METRICS,
+            "nav_time_std",
+            "success_count",
+            "collision_count",
+            "timeout_count",
+        ]
         with paths[1].open("w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["run", *scalar_cols])

@@ -62,8 +62,7 @@ def make_batch_env(config: Mapping[str, Any], num_envs: int, num_threads: int = 
 
     if not hasattr(_crowdsim, "BatchEnv"):
         raise RuntimeError(
-            "prl_rs._crowdsim has no BatchEnv: rebuild the extension "
-            "(maturin develop --release)"
+            "prl_rs._crowdsim has no BatchEnv: rebuild the extension (maturin develop --release)"
         )
     return _crowdsim.BatchEnv(dict(config), num_envs, num_threads)
 
@@ -153,8 +152,9 @@ def _run_chunk(policy, config, seeds, gamma, num_threads, wanted, env_factory):
     traces = {}
     for i, s in enumerate(seeds):
         if s in wanted:
-            tr = Trace(seed=s, goal=robot[i, 5:7].copy(), robot_radius=float(robot[i, 7]),
-                       time_step=dt)
+            tr = Trace(
+                seed=s, goal=robot[i, 5:7].copy(), robot_radius=float(robot[i, 7]), time_step=dt
+            )
             tr.human_radii = humans[i, :, _human_radius_column(humans)].copy()
             tr.robot.append(robot[i, :2].copy())
             tr.humans.append(humans[i, :, :2].copy())
