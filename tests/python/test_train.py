@@ -223,3 +223,12 @@ def test_network_factory_matches_config_defaults():
     cfg = tiny()
     for policy in ("cadrl", "lstm_rl", "sarl", "prl"):
         make_network(policy, cfg[policy])
+
+
+def test_full_observability_and_unicycle_train(tmp_path):
+    cfg = tiny("env.num_humans=2", "env.observability=full", "env.kinematics=unicycle",
+               "il.episodes=8", "il.epochs=1", "rl.episodes=4", "train.parallel_envs=4",
+               "rl.updates_per_episode=1")
+    assert Trainer("prl", cfg, tmp_path).run() == "done"
+    agent = load_agent(tmp_path)
+    assert agent.transform.human_dim == 5 and not agent.transform.holonomic

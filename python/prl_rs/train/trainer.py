@@ -96,6 +96,7 @@ class Trainer:
         self.transform = StateTransform(self.env_cfg["observability"], self.env_cfg["kinematics"])
         self.human_dim = self.transform.human_dim
         self.max_steps = rollout.max_steps(self.env_cfg)
+        self._env_cache: tuple[int | None, object] = (None, None)
 
         self.run_dir.mkdir(parents=True, exist_ok=True)
         ckpt_path = self.run_dir / "checkpoint.pt"
@@ -288,10 +289,9 @@ class Trainer:
         return stats, loss, float(eps.mean())
 
     def _env(self, n: int):
-        # Envs are cheap; one per round size keeps the code free of stale state.
-        key = n
-        if getattr(self, "_env_cache", (None, None))[0] != key:
-            self._env_cache = (key, make_env(self.env_cfg, n, self.cfg["train"]["sim_threads"]))
+        """The rollout env for rounds of n episodes (rebuilt only when n changes)."""
+        if self._env_cache[0] != n:
+            self._env_cache = (n, make_env(self.env_cfg, n, self.cfg["train"]["sim_threads"]))
         return self._env_cache[1]
 
     def validate(self) -> dict:
