@@ -15,8 +15,11 @@ ignore its action, reward 0, terminated = truncated = false, and
 ``infos["active"]`` is false for it.
 
 Every array comes from Rust in one copy; ``infos`` holds only arrays:
-``event`` (N,) uint8 codes (0 running, 1 success, 2 collision, 3 timeout),
-``dmin`` (N,), ``time`` (N,) seconds into the current episode.
+``event`` (N,) uint8 codes of this step (0 running, 1 success, 2 collision,
+3 timeout; for an env reset by autoreset, how its episode ended), ``dmin``
+(N,) of this step, ``time`` (N,) seconds into the current episode (0 for an
+env just reset; the ended episode's time is in its record, see
+:meth:`CrowdNavVectorEnv.pop_episode_records`).
 
 Seeds: ``reset(seed=s)`` gives env i the seed ``s + i``; with autoreset, env
 i's k-th later episode (k = 1, 2, ...) uses ``s + i + k*N``, so no two
