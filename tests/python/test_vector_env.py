@@ -6,7 +6,6 @@ import ast
 
 import gymnasium
 import numpy as np
-import pytest
 from gymnasium.vector import AutoresetMode
 
 import prl_rs  # noqa: F401
