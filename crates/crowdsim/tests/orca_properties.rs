@@ -233,7 +233,7 @@ fn arb_agent() -> impl Strategy<Value = AgentState> {
 
 /// Agents snapped to a coarse lattice so exact overlaps and coincidences occur.
 fn snap(mut a: AgentState, k: u8) -> AgentState {
-    if k % 3 == 0 {
+    if k.is_multiple_of(3) {
         a.position = (a.position * 2.0).map(f64::round) / 2.0;
     }
     a
