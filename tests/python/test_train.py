@@ -210,7 +210,7 @@ def test_quick_training_beats_untrained(tmp_path):
     # Easy scenario (1 human): short imitation and a little RL; held-out validation seeds.
     cfg = tiny("il.episodes=200", "il.epochs=20", "rl.episodes=32", "train.parallel_envs=16",
                "rl.updates_per_episode=4", "rl.epsilon_decay_episodes=32")
-    trainer = Trainer("sarl", cfg, tmp_path)
+    trainer = Trainer("prl", cfg, tmp_path)
     seeds = np.arange(100)
     untrained = evaluate_agent(trainer.agent, trainer.env_cfg, seeds, 0.9, 50, 1)
     trainer.run()

@@ -9,17 +9,17 @@
 
 pub mod orca;
 
-pub mod config;
-pub mod error;
-pub mod scenario;
-pub mod robot;
-pub mod collision;
-pub mod reward;
-pub mod observation;
-pub mod episode;
 pub mod batch;
+pub mod collision;
+pub mod config;
+pub mod episode;
+pub mod error;
 pub mod lookahead;
+pub mod observation;
 pub mod orca_robot;
+pub mod reward;
+pub mod robot;
+pub mod scenario;
 
 pub use batch::BatchEnv;
 pub use config::EnvConfig;
