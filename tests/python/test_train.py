@@ -207,16 +207,22 @@ def test_resume_gives_the_uninterrupted_result(tmp_path):
 
 
 def test_quick_training_beats_untrained(tmp_path):
-    # Easy scenario (1 human): short imitation and a little RL; held-out validation seeds.
-    cfg = tiny("il.episodes=200", "il.epochs=20", "rl.episodes=32", "train.parallel_envs=16",
-               "rl.updates_per_episode=4", "rl.epsilon_decay_episodes=32")
-    trainer = Trainer("prl", cfg, tmp_path)
+    # Easy scenario (1 human): short imitation and a little RL, judged on 100 held-out
+    # (validation) seeds. With the lookahead even a random value network sometimes
+    # walks to the goal (success 0 to 1 depending on the initialisation), so "untrained"
+    # is the mean over six initialisations.
+    sets = ["il.episodes=200", "il.epochs=20", "rl.episodes=32", "train.parallel_envs=16",
+            "rl.updates_per_episode=4", "rl.epsilon_decay_episodes=32"]
     seeds = np.arange(100)
-    untrained = evaluate_agent(trainer.agent, trainer.env_cfg, seeds, 0.9, 50, 1)
-    trainer.run()
-    trained = evaluate_agent(load_agent(tmp_path), trainer.env_cfg, seeds, 0.9, 50, 1)
-    assert trained["success_rate"] >= 0.8, trained
-    assert trained["success_rate"] >= untrained["success_rate"] + 0.3, (untrained, trained)
+    untrained = []
+    for init in range(6):
+        t = Trainer("prl", tiny(*sets, f"train.seed={init}"), tmp_path / f"u{init}")
+        untrained.append(evaluate_agent(t.agent, t.env_cfg, seeds, 0.9, 50, 1)["success_rate"])
+    trainer = Trainer("prl", tiny(*sets), tmp_path / "run")
+    assert trainer.run() == "done"
+    trained = evaluate_agent(load_agent(tmp_path / "run"), trainer.env_cfg, seeds, 0.9, 50, 1)
+    assert trained["success_rate"] >= 0.85, trained
+    assert trained["success_rate"] >= np.mean(untrained) + 0.25, (untrained, trained)
 
 
 def test_network_factory_matches_config_defaults():
