@@ -35,6 +35,7 @@ PANELS = (
     ("Navigation time", ("nav_time", "navigation_time", "nav_time_mean"), "time (s)"),
 )
 X_COLUMNS = ("episode", "episodes", "episode_count")
+SPARSE_POINTS = 30
 
 
 def read_log(path: Path) -> list[dict[str, str]]:
@@ -116,12 +117,23 @@ def plot_runs(
     try:
         for ax, (title, names, ylabel) in zip(axes.flat, PANELS, strict=True):
             drawn = False
-            for rows, label in zip(logs, labels, strict=True):
+            for k, (rows, label) in enumerate(zip(logs, labels, strict=True)):
                 s = series(rows, names, phase)
                 if s is None:
                     continue
                 x, y = s
-                ax.plot(x, smooth(y, window), label=label, lw=1.5)
+                # One colour per run across panels; markers so that short logs
+                # (a single logged window) still show.
+                marker = "o" if x.size <= SPARSE_POINTS else None
+                ax.plot(
+                    x,
+                    smooth(y, window),
+                    label=label,
+                    lw=1.5,
+                    color=f"C{k % 10}",
+                    marker=marker,
+                    markersize=4,
+                )
                 drawn = True
             ax.set_title(title)
             ax.set_xlabel("episodes")
