@@ -13,6 +13,7 @@ from prl_rs.policies.networks import make_network
 from prl_rs.train import rollout
 from prl_rs.train.__main__ import main
 from prl_rs.train.config import build_config
+from prl_rs.train.runlog import TIMING_COLUMNS
 from prl_rs.train.trainer import Trainer, epsilon_at, evaluate_agent, make_env
 
 BASE = [
@@ -26,10 +27,11 @@ def tiny(*sets):
     return cfg
 
 
-def read_log(run_dir, drop_wall_time=True):
+def read_log(run_dir):
+    """log.csv rows without the timing columns."""
     with open(run_dir / "log.csv", newline="") as f:
-        rows = list(csv.reader(f))
-    return [r[:-1] for r in rows] if drop_wall_time else rows
+        rows = list(csv.DictReader(f))
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
 
 
 # ---- config and CLI ------------------------------------------------------------
@@ -178,7 +180,7 @@ def test_every_policy_trains_and_loads(tmp_path, policy):
     for name in ("config.toml", "checkpoint.pt", "log.csv", "model.pt"):
         assert (tmp_path / name).exists()
     assert list((tmp_path / "tb").iterdir())
-    phases = [r[0] for r in read_log(tmp_path)[1:]]
+    phases = [r["phase"] for r in read_log(tmp_path)]
     assert phases.count("rl") == 2 and phases.count("val") == 2 and "il_train" in phases
     agent = load_agent(tmp_path)
     env = make_env(agent.env_config, 2, 1)

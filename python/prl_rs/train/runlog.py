@@ -9,9 +9,12 @@ from typing import Any
 
 COLUMNS = [
     "phase", "round", "episode", "episodes", "success_rate", "collision_rate", "timeout_rate",
-    "mean_return", "mean_reward", "nav_time", "loss", "epsilon", "wall_time",
+    "mean_return", "mean_reward", "nav_time", "loss", "epsilon", "wall_time", "rollout_s",
+    "learn_s",
 ]
 SCALARS = COLUMNS[4:12]
+# Timings differ between otherwise identical runs.
+TIMING_COLUMNS = ("wall_time", "rollout_s", "learn_s")
 
 
 def _fmt(value: Any) -> str:

@@ -214,10 +214,11 @@ class Trainer:
         return loss.detach()
 
     def _stats_row(self, phase: str, episode: int, stats: dict, loss: float,
-                   epsilon: float) -> dict:
+                   epsilon: float, rollout_s: float = 0.0, learn_s: float = 0.0) -> dict:
         return {"phase": phase, "round": self.rounds, "episode": episode, **stats,
                 "loss": loss, "epsilon": epsilon,
-                "wall_time": round(self.elapsed + time.perf_counter() - self.start, 3)}
+                "wall_time": round(self.elapsed + time.perf_counter() - self.start, 3),
+                "rollout_s": round(rollout_s, 3), "learn_s": round(learn_s, 3)}
 
     # ---- phases -----------------------------------------------------------
     def imitation(self, display: Display) -> None:
@@ -233,28 +234,32 @@ class Trainer:
             def demo_step(robot, humans, env=env):
                 env.step_continuous(env.orca_actions(ic["safety_space"], ic["source"]))
 
+            t0 = time.perf_counter()
             rnd = rollout.run_round(env, seeds, demo_step, self.max_steps)
+            t_roll = time.perf_counter() - t0
             keep = np.isin(rnd.events, (rollout.SUCCESS, rollout.COLLISION))
             tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step, keep)
             self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts, tr.values)
             done += n
             stats = rollout.round_stats(rnd, self.gamma, self.time_step)
-            self.log.write(self._stats_row("il", done, stats, float("nan"), 0.0))
+            self.log.write(self._stats_row("il", done, stats, float("nan"), 0.0, t_roll))
             display.update("imitation demos", n, stats)
         display.task("imitation epochs", ic["epochs"])
         size = len(self.memory)
         for _ in range(ic["epochs"] if size else 0):
+            t0 = time.perf_counter()
             perm = torch.as_tensor(self.rng.permutation(size), dtype=torch.long)
             losses = [self._gradient_step(perm[s : s + ic["batch_size"]])
                       for s in range(0, size, ic["batch_size"])]
             loss = float(torch.stack(losses).mean())
-            self.log.write(self._stats_row("il_train", total, {}, loss, 0.0))
+            self.log.write(self._stats_row("il_train", total, {}, loss, 0.0, 0.0,
+                                           time.perf_counter() - t0))
             display.update("imitation epochs", 1, loss=loss)
         self.phase = "rl"
         self.optimizer = self._optimizer("rl")
         self.target.load_state_dict(self.model.state_dict())
 
-    def _rl_round(self) -> tuple[dict, float, float]:
+    def _rl_round(self) -> tuple[dict, float, float, float, float]:
         rc, tc = self.cfg["rl"], self.cfg["train"]
         n = min(tc["parallel_envs"], rc["episodes"] - self.rl_episodes)
         first = tc["train_seed_start"] + self.cfg["il"]["episodes"] + self.rl_episodes
@@ -267,18 +272,22 @@ class Trainer:
         def act_step(robot, humans):
             env.step_discrete(self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng))
 
+        t0 = time.perf_counter()
         rnd = rollout.run_round(env, seeds, act_step, self.max_steps)
+        t_roll = time.perf_counter() - t0
         self.model.train()
         tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step,
                                  bootstrap_on_timeout=tc["bootstrap_on_timeout"])
         self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts)
         loss = float("nan")
+        t0 = time.perf_counter()
         if len(self.memory):
             steps = rc["updates_per_episode"] * n
             losses = [self._gradient_step(self.memory.sample(rc["batch_size"], self.rng))
                       for _ in range(steps)]
             if losses:
                 loss = float(torch.stack(losses).mean())
+        t_learn = time.perf_counter() - t0
         before = self.rl_episodes
         self.rl_episodes += n
         self.rounds += 1
@@ -286,7 +295,7 @@ class Trainer:
         if before // period != self.rl_episodes // period:
             self.target.load_state_dict(self.model.state_dict())
         stats = rollout.round_stats(rnd, self.gamma, self.time_step)
-        return stats, loss, float(eps.mean())
+        return stats, loss, float(eps.mean()), t_roll, t_learn
 
     def _env(self, n: int):
         """The rollout env for rounds of n episodes (rebuilt only when n changes)."""
@@ -313,14 +322,17 @@ class Trainer:
                 display.task("RL episodes", rc["episodes"], self.rl_episodes)
                 while self.rl_episodes < rc["episodes"]:
                     before = self.rl_episodes
-                    stats, loss, eps = self._rl_round()
-                    self.log.write(self._stats_row("rl", self.rl_episodes, stats, loss, eps))
+                    stats, loss, eps, t_roll, t_learn = self._rl_round()
+                    self.log.write(self._stats_row("rl", self.rl_episodes, stats, loss, eps,
+                                                   t_roll, t_learn))
                     display.update("RL episodes", self.rl_episodes - before, stats, eps, loss)
                     every = vc["every_episodes"]
                     if every and before // every != self.rl_episodes // every:
+                        t0 = time.perf_counter()
                         val = self.validate()
                         self.log.write(self._stats_row("val", self.rl_episodes, val,
-                                                       float("nan"), 0.0))
+                                                       float("nan"), 0.0,
+                                                       time.perf_counter() - t0))
                         display.log(f"validation after {self.rl_episodes} episodes: "
                                     f"success {val['success_rate']:.2f} "
                                     f"collision {val['collision_rate']:.2f}")
