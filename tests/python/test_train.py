@@ -203,7 +203,9 @@ def test_resume_gives_the_uninterrupted_result(tmp_path):
     b = torch.load(part / "model.pt", weights_only=False)["state_dict"]
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert read_log(full) == read_log(part)
-    # A changed setting is refused on resume, naming the key.
+    # Starting afresh over a run is refused; a changed setting on resume names the key.
+    with pytest.raises(ValueError, match="--resume"):
+        Trainer("prl", tiny(*sets), part)
     with pytest.raises(ValueError, match=r"rl\.lr"):
         Trainer("prl", tiny(*sets, "rl.lr=0.5"), part, resume=True)
 

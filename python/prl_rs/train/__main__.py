@@ -47,7 +47,8 @@ def parser() -> argparse.ArgumentParser:
                    "(overrides train.seed; default 0)")
     p.add_argument("--resume", action="store_true",
                    help="continue from the run directory's checkpoint.pt exactly where it "
-                   "stopped (the config must match the run's config.toml)")
+                   "stopped (the config must match the run's config.toml; without a "
+                   "checkpoint the run starts from scratch)")
     p.add_argument("--episodes", type=int, default=None, help="shortcut for --set rl.episodes=N")
     p.add_argument("--il-episodes", type=int, default=None,
                    help="shortcut for --set il.episodes=N")

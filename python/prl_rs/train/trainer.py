@@ -103,6 +103,9 @@ class Trainer:
         self.resumed = resume and ckpt_path.exists()
         if self.resumed:
             self._check_resume_config()
+        elif ckpt_path.exists():
+            raise ValueError(f"{self.run_dir} already holds a run (checkpoint.pt): pass --resume "
+                             "to continue it or choose another --out")
         torch.manual_seed(tc["seed"])
         self.model = make_network(policy, self.cfg[policy])
         self.target = copy.deepcopy(self.model)
