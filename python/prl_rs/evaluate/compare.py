@@ -112,12 +112,19 @@ def to_markdown(rows: list[dict[str, Any]]) -> str:
 
 
 def print_comparison(rows: list[dict[str, Any]], console: Console | None = None) -> None:
-    header, body = table_cells(rows)
-    table = Table(title="Table 1: ours beside the paper's reported figures")
-    for i, h in enumerate(header):
-        table.add_column(
-            h, justify="left" if i == 0 else "right", style="dim" if "(paper)" in h else None
-        )
+    """Table 1's four columns; each cell is ours, then the paper's figure dimmed."""
+    _, body = table_cells(rows)
+    table = Table(
+        title="Table 1: ours (paper's reported figure)",
+        caption="paper figures are reference values from the P-RL paper, not our results",
+    )
+    table.add_column("Method", justify="left")
+    for _, label in COLUMNS:
+        table.add_column(label, justify="right")
     for r in body:
-        table.add_row(*r)
+        cells = [r[0]]
+        for i in range(len(COLUMNS)):
+            ours, paper = r[1 + 2 * i], r[2 + 2 * i]
+            cells.append(ours if paper == "-" else f"{ours} [dim]({paper})[/dim]")
+        table.add_row(*cells)
     (console or Console()).print(table)
