@@ -418,3 +418,18 @@ def test_render_a_tiny_prl_run_with_attention(tiny_run, tmp_path):
     assert all(a is not None and a.shape == (4,) for a in traces[1000].attention)
     with Image.open(out) as im:
         assert im.n_frames == records[0]["steps"] + 1
+
+
+@needs_env
+@pytest.mark.parametrize(
+    ("args", "crowdnav"),
+    [([], 0.43), (["--robot-visible"], 1.00), (["--scenario", "square_crossing"], 0.74)],
+)
+def test_orca_baseline_matches_crowdnav_on_500_cases(tmp_path, args, crowdnav):
+    """CrowdNav's measured ORCA-robot success rates (crowdnav-conventions.md) on
+    the 500 test seeds: ours must lie within sampling error (±0.05)."""
+    out = tmp_path / "orca"
+    assert main(["--policy", "orca", "--observability", "full", *args, "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())["runs"][0]["metrics"]
+    assert m["num_cases"] == 500
+    assert abs(m["success_rate"] - crowdnav) <= 0.05
