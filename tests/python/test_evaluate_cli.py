@@ -302,6 +302,7 @@ def test_runner_agrees_with_simulator_records():
         i = by_seed[r["seed"]]
         assert r["event"] == int(fin["event"][i])
         assert r["steps"] == int(fin["steps"][i])
+        assert r["danger_steps"] == int(fin["discomfort_steps"][i])
         assert r["path_length"] == pytest.approx(float(fin["path_length"][i]), abs=1e-9)
         assert r["discounted_return"] == pytest.approx(float(fin["discounted_return"][i]))
         if math.isfinite(fin["min_separation"][i]):
