@@ -3,15 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
-
-# Torch's OpenMP threads and the simulator's rayon threads take turns; idle OpenMP
-# threads that spin-wait steal the cores from rayon (and from each other on a busy
-# machine: 10x slower steps measured on 2 shared cores). Sleep instead; set before
-# torch is imported.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from prl_rs.policies.networks import POLICIES
 
