@@ -250,7 +250,8 @@ impl BatchEnv {
         })
     }
 
-    fn check_ready(&self) -> Result<(), CrowdError> {
+    /// Every env has been reset at least once.
+    pub(crate) fn check_ready(&self) -> Result<(), CrowdError> {
         match self.envs.iter().position(|e| e.status == Status::NotReset) {
             Some(index) => Err(CrowdError::NotReset { index }),
             None => Ok(()),

@@ -76,7 +76,8 @@ impl World {
         }
     }
 
-    fn orca_agent(
+    /// An ORCA agent with the config's human ORCA parameters.
+    pub(crate) fn orca_agent(
         &self,
         position: Vec2,
         velocity: Vec2,

@@ -16,7 +16,6 @@
 use rayon::prelude::*;
 
 use crate::batch::{check_len, BatchEnv, ROBOT_DIM};
-use crate::episode::Status;
 use crate::error::CrowdError;
 use crate::observation::write_predicted;
 use crate::robot::{Command, RobotState};
@@ -74,9 +73,7 @@ impl BatchEnv {
         check_len("out_reward", n * num_actions, out_reward.len())?;
         check_len("out_done", n * num_actions, out_done.len())?;
         check_len("out_humans", n * h * d, out_humans.len())?;
-        if let Some(index) = self.envs.iter().position(|e| e.status == Status::NotReset) {
-            return Err(CrowdError::NotReset { index });
-        }
+        self.check_ready()?;
         let motion_of = |robot: &RobotState, a: usize| match candidates {
             None => model.motion_discrete(robot, a),
             Some(c) => model.motion(

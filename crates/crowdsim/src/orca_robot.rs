@@ -12,9 +12,8 @@
 use rayon::prelude::*;
 
 use crate::batch::{check_len, BatchEnv};
-use crate::episode::Status;
 use crate::error::CrowdError;
-use crate::orca::{self, AgentState};
+use crate::orca;
 use crate::Vec2;
 
 /// Which human velocities the ORCA robot plans with.
@@ -44,31 +43,17 @@ impl BatchEnv {
             });
         }
         check_len("out", self.envs.len() * 2, out.len())?;
-        if let Some(index) = self.envs.iter().position(|e| e.status == Status::NotReset) {
-            return Err(CrowdError::NotReset { index });
-        }
+        self.check_ready()?;
         let world = &self.world;
         let c = &world.config;
         let pad = c.orca_radius_padding + safety_space;
         let dt = c.time_step;
-        let agent =
-            |position: Vec2, velocity: Vec2, pref: Vec2, radius: f64, max_speed: f64| AgentState {
-                position,
-                velocity,
-                pref_velocity: pref,
-                radius,
-                max_speed,
-                neighbor_dist: c.human_neighbor_dist,
-                max_neighbors: c.human_max_neighbors,
-                time_horizon: c.human_time_horizon,
-                time_horizon_obst: c.human_time_horizon_obst,
-            };
         let one = |(env, row): (&crate::episode::Episode, &mut [f64])| {
             let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
             let look = &mut *guard;
             let r = &env.robot;
             look.agents.clear();
-            look.agents.push(agent(
+            look.agents.push(world.orca_agent(
                 r.position,
                 r.velocity,
                 world.pref_velocity(r.position, r.goal, r.v_pref),
@@ -81,7 +66,7 @@ impl BatchEnv {
                     VelocitySource::FiniteDifference => (h.position - prev) / dt,
                 };
                 // Neighbours' preferred velocities do not enter agent 0's ORCA.
-                look.agents.push(agent(
+                look.agents.push(world.orca_agent(
                     h.position,
                     velocity,
                     Vec2::zeros(),
