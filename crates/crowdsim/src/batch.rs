@@ -482,39 +482,25 @@ impl BatchEnv {
         human: usize,
         state: HumanState,
     ) -> Result<(), CrowdError> {
-        let ok = sane_state(
+        check_state(
+            "human",
             [state.position, state.velocity, state.goal],
             state.theta,
             state.radius,
             state.v_pref,
-        );
-        if !ok {
-            return Err(CrowdError::InvalidArgument {
-                what: "state",
-                message: "human state must be finite with radius > 0 and v_pref > 0".into(),
-            });
-        }
-        let hd = self.world.config.num_humans * self.world.human_dim;
-        let h = self.world.config.num_humans;
-        let num_envs = self.envs.len();
-        let env = self
-            .envs
-            .get_mut(index)
-            .ok_or(CrowdError::EnvOutOfRange { index, num_envs })?;
-        let slot = env
-            .oracle_humans_mut()
-            .get_mut(human)
-            .ok_or(CrowdError::HumanOutOfRange {
-                index: human,
-                num_humans: h,
-            })?;
-        *slot = state;
-        env.write_obs(
-            &self.world,
-            &mut self.robot_obs[index * ROBOT_DIM..(index + 1) * ROBOT_DIM],
-            &mut self.human_obs[index * hd..(index + 1) * hd],
-        );
-        Ok(())
+        )?;
+        let num_humans = self.world.config.num_humans;
+        self.oracle_edit(index, |env| {
+            let slot =
+                env.oracle_humans_mut()
+                    .get_mut(human)
+                    .ok_or(CrowdError::HumanOutOfRange {
+                        index: human,
+                        num_humans,
+                    })?;
+            *slot = state;
+            Ok(())
+        })
     }
 
     /// Overwrite one env's robot state and refresh its observation (tests only).
@@ -523,25 +509,32 @@ impl BatchEnv {
         index: usize,
         state: RobotState,
     ) -> Result<(), CrowdError> {
-        let ok = sane_state(
+        check_state(
+            "robot",
             [state.position, state.velocity, state.goal],
             state.theta,
             state.radius,
             state.v_pref,
-        );
-        if !ok {
-            return Err(CrowdError::InvalidArgument {
-                what: "state",
-                message: "robot state must be finite with radius > 0 and v_pref > 0".into(),
-            });
-        }
+        )?;
+        self.oracle_edit(index, |env| {
+            *env.oracle_robot_mut() = state;
+            Ok(())
+        })
+    }
+
+    /// Apply `edit` to env `index`, then rewrite that env's observation.
+    fn oracle_edit(
+        &mut self,
+        index: usize,
+        edit: impl FnOnce(&mut Episode) -> Result<(), CrowdError>,
+    ) -> Result<(), CrowdError> {
         let hd = self.world.config.num_humans * self.world.human_dim;
         let num_envs = self.envs.len();
         let env = self
             .envs
             .get_mut(index)
             .ok_or(CrowdError::EnvOutOfRange { index, num_envs })?;
-        *env.oracle_robot_mut() = state;
+        edit(env)?;
         env.write_obs(
             &self.world,
             &mut self.robot_obs[index * ROBOT_DIM..(index + 1) * ROBOT_DIM],
@@ -551,14 +544,27 @@ impl BatchEnv {
     }
 }
 
-/// A hand-set agent state: finite, with positive radius and v_pref.
-fn sane_state(vectors: [crate::Vec2; 3], theta: f64, radius: f64, v_pref: f64) -> bool {
-    vectors.iter().all(|v| v.x.is_finite() && v.y.is_finite())
+/// A hand-set agent state must be finite, with positive radius and v_pref.
+fn check_state(
+    who: &str,
+    vectors: [crate::Vec2; 3],
+    theta: f64,
+    radius: f64,
+    v_pref: f64,
+) -> Result<(), CrowdError> {
+    let ok = vectors.iter().all(|v| v.x.is_finite() && v.y.is_finite())
         && theta.is_finite()
         && radius.is_finite()
         && radius > 0.0
         && v_pref.is_finite()
-        && v_pref > 0.0
+        && v_pref > 0.0;
+    if ok {
+        return Ok(());
+    }
+    Err(CrowdError::InvalidArgument {
+        what: "state",
+        message: format!("{who} state must be finite with radius > 0 and v_pref > 0"),
+    })
 }
 
 pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), CrowdError> {
