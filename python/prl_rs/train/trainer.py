@@ -232,7 +232,7 @@ class Trainer:
         while done < total:
             n = min(ic["parallel_envs"], total - done)
             seeds = tc["train_seed_start"] + done + np.arange(n)
-            env = make_env(self.env_cfg, n, tc["sim_threads"])
+            env = self._env(n)
 
             def demo_step(robot, humans, env=env):
                 env.step_continuous(env.orca_actions(ic["safety_space"], ic["source"]))
