@@ -133,7 +133,7 @@ def _action_index(action: Any, num_actions: int) -> int:
         )
     index = int(action)
     if not 0 <= index < num_actions:
-        raise ValueError(f"action = {index} is out of range: action indices are 0..{num_actions}")
+        raise ValueError(f"action = {index} is out of range: action indices are 0..{num_actions - 1}")
     return index
 
 
