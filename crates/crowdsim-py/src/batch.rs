@@ -103,12 +103,13 @@ impl PyBatchEnv {
         [self.n(), self.env.num_humans(), self.env.human_dim()]
     }
 
-    fn f64_rows<'py>(
+    /// A copy of one output buffer (refused once poisoned).
+    fn rows<'py, T: numpy::Element + Copy>(
         &self,
         py: Python<'py>,
-        data: &[f64],
+        data: &[T],
         shape: &[usize],
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    ) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
         self.check()?;
         to_numpy(py, data, shape)
     }
@@ -233,47 +234,43 @@ impl PyBatchEnv {
     }
 
     fn robot_obs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.f64_rows(py, self.env.robot_obs(), &[self.n(), ROBOT_DIM])
+        self.rows(py, self.env.robot_obs(), &[self.n(), ROBOT_DIM])
     }
 
     fn human_obs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.f64_rows(py, self.env.human_obs(), &self.human_shape())
+        self.rows(py, self.env.human_obs(), &self.human_shape())
     }
 
     fn final_robot_obs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.f64_rows(py, self.env.final_robot_obs(), &[self.n(), ROBOT_DIM])
+        self.rows(py, self.env.final_robot_obs(), &[self.n(), ROBOT_DIM])
     }
 
     fn final_human_obs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.f64_rows(py, self.env.final_human_obs(), &self.human_shape())
+        self.rows(py, self.env.final_human_obs(), &self.human_shape())
     }
 
     fn reward<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.f64_rows(py, self.env.reward(), &[self.n()])
+        self.rows(py, self.env.reward(), &[self.n()])
     }
 
     fn dmin<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.f64_rows(py, self.env.dmin(), &[self.n()])
+        self.rows(py, self.env.dmin(), &[self.n()])
     }
 
     fn event<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<u8>>> {
-        self.check()?;
-        to_numpy(py, self.env.event(), &[self.n()])
+        self.rows(py, self.env.event(), &[self.n()])
     }
 
     fn terminated<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
-        self.check()?;
-        to_numpy(py, self.env.terminated(), &[self.n()])
+        self.rows(py, self.env.terminated(), &[self.n()])
     }
 
     fn truncated<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
-        self.check()?;
-        to_numpy(py, self.env.truncated(), &[self.n()])
+        self.rows(py, self.env.truncated(), &[self.n()])
     }
 
     fn active<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
-        self.check()?;
-        to_numpy(py, self.env.active(), &[self.n()])
+        self.rows(py, self.env.active(), &[self.n()])
     }
 
     /// (N,) elapsed simulated time of each env's current episode.
