@@ -200,8 +200,6 @@ class OrcaPolicy(_Baseline):
                 ),
                 dtype=np.float64,
             ).reshape(-1, 2)
-            if self.kinematics == "holonomic":
-                return vel
             return to_action(robot, vel, self.kinematics, self.rotation_limit)
         hvel = self.human_velocities(humans)
         pref = _goal_velocity(robot, slow_within=1.0)
