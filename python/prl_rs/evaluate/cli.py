@@ -342,6 +342,12 @@ def cmd_evaluate(args, console: Console) -> int:
     seeds = _seeds(args)
     traj_cases = _int_list(args.trajectory_png, "--trajectory-png") if args.trajectory_png else []
     traj_seeds = [TEST_SEED_OFFSET + c for c in traj_cases]
+    missing = [s for s in traj_seeds if s not in seeds]
+    if missing:
+        raise ValueError(
+            f"--trajectory-png cases {[s - TEST_SEED_OFFSET for s in missing]} "
+            "are not among the evaluated cases"
+        )
     out = args.out or _default_out(args, sources)
     runs, cfg = [], None
     for src in sources:
@@ -349,12 +355,6 @@ def cmd_evaluate(args, console: Console) -> int:
         if cfg is not None and cfg_i != cfg:
             raise ValueError(f"runs to aggregate must share one env config; {src.source} differs")
         cfg = cfg_i
-        missing = [s for s in traj_seeds if s not in seeds]
-        if missing:
-            raise ValueError(
-                f"--trajectory-png cases {[s - TEST_SEED_OFFSET for s in missing]} "
-                "are not among the evaluated cases"
-            )
         with console.status(f"evaluating {src.name} on {len(seeds)} cases"):
             run, traces = evaluate_policy(
                 src.make_policy(cfg),
