@@ -33,6 +33,7 @@ import torch
 
 from prl_rs.policies.agent import ValueAgent
 from prl_rs.policies.common import ValueNetwork
+from prl_rs.policies.loading import MODEL_FORMAT  # model.pt is read there
 from prl_rs.policies.networks import make_network
 from prl_rs.policies.state import StateTransform
 from prl_rs.train import rollout
@@ -40,8 +41,6 @@ from prl_rs.train.config import RUN_CONTROL, differences, read_toml
 from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
-
-MODEL_FORMAT = 1
 
 
 class StopTraining(Exception):
