@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
-RUNNING, SUCCESS, COLLISION, TIMEOUT = 0, 1, 2, 3
+# Event codes (docs/interfaces.md), shared with the evaluator.
+from prl_rs.evaluate.metrics import COLLISION, RUNNING, SUCCESS, TIMEOUT
 
 
 def pack(robot: np.ndarray, humans: np.ndarray) -> torch.Tensor:
