@@ -68,6 +68,11 @@ fn vec2(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec2> {
     Ok(Vec2::new(x, y))
 }
 
+/// An optional pair (zero when not given).
+fn optional_vec2(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Vec2> {
+    obj.map_or(Ok(Vec2::zeros()), |v| vec2(v, name))
+}
+
 /// A non-negative id (agent, vertex, line); negative ids are `IndexError`.
 fn index(value: i64, name: &str) -> PyResult<usize> {
     usize::try_from(value)
@@ -101,11 +106,11 @@ impl PyRvoSimulator {
         run_held(what, || f(&self.sim))?.map_err(orca_error)
     }
 
-    fn set(
+    fn set<T>(
         &mut self,
         what: &str,
-        f: impl FnOnce(&mut RvoSimulator) -> Result<(), OrcaError>,
-    ) -> PyResult<()> {
+        f: impl FnOnce(&mut RvoSimulator) -> Result<T, OrcaError>,
+    ) -> PyResult<T> {
         let sim = &mut self.sim;
         run_held(what, || f(sim))?.map_err(orca_error)
     }
@@ -126,10 +131,7 @@ impl PyRvoSimulator {
         maxSpeed: f64,
         velocity: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let velocity = match velocity {
-            Some(v) => vec2(v, "velocity")?,
-            None => Vec2::zeros(),
-        };
+        let velocity = optional_vec2(velocity, "velocity")?;
         let max_neighbors = count(maxNeighbors, "maxNeighbors")?;
         let sim = run_held("PyRVOSimulator()", || {
             RvoSimulator::new(
@@ -173,8 +175,7 @@ impl PyRvoSimulator {
             ("velocity", velocity.is_some()),
         ];
         if given.iter().all(|(_, g)| !g) {
-            let sim = &mut self.sim;
-            return run_held("addAgent", || sim.add_agent(position))?.map_err(orca_error);
+            return self.set("addAgent", |s| s.add_agent(position));
         }
         let missing: Vec<&str> = given.iter().filter(|(_, g)| !g).map(|(n, _)| *n).collect();
         if !missing.is_empty() {
@@ -190,13 +191,9 @@ impl PyRvoSimulator {
             time_horizon_obst: timeHorizonObst.unwrap_or_default(),
             radius: radius.unwrap_or_default(),
             max_speed: maxSpeed.unwrap_or_default(),
-            velocity: match velocity {
-                Some(v) => vec2(v, "velocity")?,
-                None => Vec2::zeros(),
-            },
+            velocity: optional_vec2(velocity, "velocity")?,
         };
-        let sim = &mut self.sim;
-        run_held("addAgent", || sim.add_agent_with(position, &params))?.map_err(orca_error)
+        self.set("addAgent", |s| s.add_agent_with(position, &params))
     }
 
     /// Adds a polygon obstacle (counter-clockwise vertex list; two vertices =
@@ -212,8 +209,7 @@ impl PyRvoSimulator {
             .enumerate()
             .map(|(i, v)| vec2(v, &format!("vertices[{i}]")))
             .collect::<PyResult<Vec<Vec2>>>()?;
-        let sim = &mut self.sim;
-        run_held("addObstacle", || sim.add_obstacle(&points))?.map_err(orca_error)
+        self.set("addObstacle", |s| s.add_obstacle(&points))
     }
 
     fn processObstacles(&mut self, py: Python<'_>) -> PyResult<()> {
@@ -265,10 +261,7 @@ impl PyRvoSimulator {
             time_horizon_obst: timeHorizonObst,
             radius,
             max_speed: maxSpeed,
-            velocity: match velocity {
-                Some(v) => vec2(v, "velocity")?,
-                None => Vec2::zeros(),
-            },
+            velocity: optional_vec2(velocity, "velocity")?,
         };
         self.set("setAgentDefaults", |s| s.set_agent_defaults(params))
     }
