@@ -15,6 +15,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from prl_rs.evaluate.config import parse_value  # the evaluator's --set reads values alike
+
 # The paper's protocol where it speaks, CrowdNav's where it is silent
 # (docs/design.md, "Training protocol").
 DEFAULTS: dict[str, Any] = {
@@ -154,11 +156,7 @@ def parse_set(item: str) -> dict[str, Any]:
     parts = name.strip().split(".")
     if len(parts) != 2 or not all(parts):
         raise ValueError(f"--set {item!r}: the key must be table.key, e.g. rl.episodes")
-    try:
-        value = tomllib.loads(f"v = {text.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = text.strip()
-    return {parts[0]: {parts[1]: value}}
+    return {parts[0]: {parts[1]: parse_value(text.strip())}}
 
 
 def validate(cfg: dict[str, Any]) -> None:
