@@ -117,7 +117,8 @@ pub fn discrete_actions(
         .map(|(i, &v)| {
             if v < 0 || v >= num_actions as i128 {
                 Err(PyValueError::new_err(format!(
-                    "{name}[{i}] = {v} is out of range: action indices are 0..{num_actions}"
+                    "{name}[{i}] = {v} is out of range: action indices are 0..{}",
+                    num_actions - 1
                 )))
             } else {
                 Ok(v as u32)
