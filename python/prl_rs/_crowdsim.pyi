@@ -123,7 +123,7 @@ class BatchEnv:
         ``humans`` (N, H, D), the predicted next human observation. ``oracle`` runs the true
         ORCA step (reference only: it uses what the robot cannot observe)."""
     def orca_actions(
-        self, safety_space: float = 0.15, source: Literal["oracle", "finite_difference"] = "oracle"
+        self, safety_space: float = 0.15, source: Literal["oracle", "finite_difference"] = "finite_difference"
     ) -> F64:
         """(N, 2) the ORCA demonstrator's continuous command for each env's robot."""
 

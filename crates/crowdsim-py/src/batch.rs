@@ -429,7 +429,7 @@ impl PyBatchEnv {
     }
 
     /// (N, 2) world-frame velocity of each env's robot acting as an ORCA agent.
-    #[pyo3(signature = (safety_space = 0.15, source = "oracle"))]
+    #[pyo3(signature = (safety_space = 0.15, source = "finite_difference"))]
     fn orca_actions<'py>(
         &self,
         py: Python<'py>,

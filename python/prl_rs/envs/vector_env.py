@@ -172,11 +172,12 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
             candidates = np.asarray(candidates, dtype=np.float64)
         return self.sim.lookahead(predictor, candidates)
 
-    def orca_actions(self, safety_space: float = 0.15, source: str = "oracle") -> np.ndarray:
+    def orca_actions(self, safety_space: float = 0.15, source: str = "finite_difference") -> np.ndarray:
         """(N, 2) continuous commands of the ORCA demonstrator for every env's robot.
 
-        source: "oracle" plans with the humans' true velocities (CrowdNav's ORCA robot);
-        "finite_difference" with velocities estimated from the observed positions.
+        source: "finite_difference" (default) plans with velocities estimated from the
+        observed positions; "oracle" with the humans' true velocities (CrowdNav's ORCA
+        robot; reference only under partial observability).
         """
         return self.sim.orca_actions(float(safety_space), source)
 

@@ -37,7 +37,9 @@ DEFAULTS: dict[str, Any] = {
         "episodes": 2000,  # paper (CrowdNav 3000)
         "parallel_envs": 100,
         "safety_space": 0.15,  # CrowdNav's ORCA demonstrator
-        "source": "oracle",  # the demonstrator sees true human velocities (CrowdNav)
+        # The demonstrator sees human velocities only as finite differences of the
+        # observed positions (partial observability); "oracle" = CrowdNav's true ones.
+        "source": "finite_difference",
         "epochs": 50,
         "lr": 0.01,
         "momentum": 0.9,
