@@ -1,10 +1,12 @@
 # One-stop set-up for a fresh machine (Python 3.11 + Rust toolchain, no GPU).
 #   make train-eval   set up, train P-RL on the paper config, evaluate it
 #   make test         set up, run every test (cargo test + pytest)
-# The virtual environment lives outside the clone so that torch (a multi-GB
-# wheel) is downloaded once per machine and reused by later clones and CI runs.
+# Each clone gets its own virtual environment (.venv in the clone), so two
+# clones never run each other's code. The environment is built with uv, which
+# keeps one package cache per machine (~/.cache/uv) and links installs from
+# it: torch (a multi-GB wheel) is downloaded once per machine, not per clone.
 
-VENV     ?= $(HOME)/.cache/prl_rs/venv
+VENV     ?= .venv
 PYTHON   ?= python3
 PY       := $(VENV)/bin/python
 POLICY   ?= prl
@@ -12,21 +14,31 @@ CONFIG   ?= paper
 SEED     ?= 0
 RUN      ?= runs/$(POLICY)-$(CONFIG)-seed$(SEED)
 STAMP    := $(VENV)/.prl_rs-deps
+# uv from PATH if there is one, else from the base interpreter (installed on first use).
+UV       := $(shell command -v uv 2>/dev/null || echo "$(PYTHON) -m uv")
+EXTRAS   := --extra train --extra dev --extra sweep
 
-.PHONY: venv develop test test-rust test-python train-eval demo bench lint clean
+.PHONY: venv develop check-env test test-rust test-python train-eval demo bench lint wheel clean
 
 # Dependencies are (re)installed only when pyproject.toml changes.
 $(STAMP): pyproject.toml
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q "maturin>=1.9,<2" "torch>=2.2" numpy "gymnasium>=1.0" rich tensorboard matplotlib pillow tomli-w pytest ruff
+	@$(UV) --version >/dev/null 2>&1 || $(PYTHON) -m pip install -q uv
+	test -x $(PY) || $(UV) venv -q --python $(PYTHON) $(VENV)
+	$(UV) pip install -q --python $(PY) "maturin>=1.9,<2" -r pyproject.toml $(EXTRAS)
 	touch $(STAMP)
 
 venv: $(STAMP)
 
-# Build the Rust extension into the venv (release: the simulator is the hot loop).
+# Build the Rust extension into this clone's venv (release: the simulator is the hot loop).
 develop: venv
-	VIRTUAL_ENV=$(VENV) PATH=$(VENV)/bin:$$PATH $(VENV)/bin/maturin develop --release -q
+	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release -q
+	@$(MAKE) -s check-env
+
+# The venv must import this clone's package, not another checkout's.
+check-env:
+	@$(PY) -c "import pathlib, sys, prl_rs; here = pathlib.Path('python').resolve(); \
+	pkg = pathlib.Path(prl_rs.__file__).resolve(); \
+	sys.exit(0 if here in pkg.parents else f'$(PY) imports prl_rs from {pkg}, not from {here}')"
 
 test-rust:
 	cargo test
