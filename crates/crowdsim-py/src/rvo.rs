@@ -1,7 +1,13 @@
-//! `PyRVOSimulator`: the Python-RVO2 API (camelCase names, tuples of floats)
-//! over `crowdsim::orca::RvoSimulator`. Bad ids raise `IndexError`, bad values
-//! `ValueError`/`TypeError` naming the argument (Python-RVO2 would crash or
-//! silently misbehave).
+//! `PyRVOSimulator`: the Python-RVO2 API over `crowdsim::orca::RvoSimulator`.
+//!
+//! Python-RVO2's `rvo2.pyx` is the contract, keyword names included, and they
+//! are not consistent: camelCase in the constructor and `addAgent`, snake_case
+//! in `setAgentDefaults` and the per-agent calls (`agent_no`), except
+//! `setAgentTimeHorizonObst(agent_no, timeHorizonObst)`. A drop-in keeps them
+//! as they are, so the Rust parameter names below are exactly RVO2's.
+//!
+//! Bad ids raise `IndexError`, bad values `ValueError`/`TypeError` naming the
+//! argument (Python-RVO2 would crash or silently misbehave).
 
 #![allow(non_snake_case)]
 
@@ -9,35 +15,58 @@ use crowdsim::orca::{AgentParams, OrcaError, RvoSimulator};
 use crowdsim::Vec2;
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyInt, PyString, PyTuple};
 
 use crate::guard::{run, run_held};
 
-/// RVO2's camelCase argument name of a crowdsim field name.
-fn arg_name(field: &str) -> &str {
-    match field {
-        "time_step" => "timeStep",
-        "neighbor_dist" => "neighborDist",
-        "max_neighbors" => "maxNeighbors",
-        "time_horizon" => "timeHorizon",
-        "time_horizon_obst" => "timeHorizonObst",
-        "max_speed" => "maxSpeed",
-        "pref_velocity" => "prefVelocity",
-        "global_time" => "globalTime",
-        other => other,
-    }
+/// How one method names crowdsim's fields: `(field, argument)` pairs; a field
+/// not listed is named as in crowdsim (snake_case, which is also RVO2's name
+/// in `setAgentDefaults` and most setters).
+type Names = &'static [(&'static str, &'static str)];
+
+const SNAKE: Names = &[];
+/// The constructor's names.
+const CAMEL: Names = &[
+    ("time_step", "timeStep"),
+    ("neighbor_dist", "neighborDist"),
+    ("max_neighbors", "maxNeighbors"),
+    ("time_horizon", "timeHorizon"),
+    ("time_horizon_obst", "timeHorizonObst"),
+    ("max_speed", "maxSpeed"),
+];
+/// `addAgent`'s: the constructor's, and `pos` for the position.
+const ADD_AGENT: Names = &[
+    ("position", "pos"),
+    ("neighbor_dist", "neighborDist"),
+    ("max_neighbors", "maxNeighbors"),
+    ("time_horizon", "timeHorizon"),
+    ("time_horizon_obst", "timeHorizonObst"),
+    ("max_speed", "maxSpeed"),
+];
+
+fn arg_name(names: Names, field: &'static str) -> &'static str {
+    names
+        .iter()
+        .find(|(f, _)| *f == field)
+        .map_or(field, |(_, arg)| arg)
 }
 
-fn orca_error(e: OrcaError) -> PyErr {
+/// The one `OrcaError` -> Python exception path; `names` renames fields to
+/// the calling method's argument names.
+fn orca_error(e: OrcaError, names: Names) -> PyErr {
     match e {
         OrcaError::UnknownAgent(_)
         | OrcaError::UnknownObstacleVertex(_)
         | OrcaError::IndexOutOfRange { .. } => PyIndexError::new_err(e.to_string()),
         OrcaError::InvalidParameter { field, message } => {
-            PyValueError::new_err(format!("invalid {}: {message}", arg_name(field)))
+            PyValueError::new_err(format!("invalid {}: {message}", arg_name(names, field)))
         }
         OrcaError::InvalidObstacle(_) => PyValueError::new_err(e.to_string()),
     }
+}
+
+fn repr(obj: &Bound<'_, PyAny>) -> String {
+    obj.repr().map(|r| r.to_string()).unwrap_or_default()
 }
 
 /// A point/velocity from any length-2 sequence of numbers (tuple, list, ndarray).
@@ -45,7 +74,7 @@ fn vec2(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec2> {
     let bad = || {
         PyTypeError::new_err(format!(
             "{name} must be a pair of numbers (x, y), got {}",
-            obj.repr().map(|r| r.to_string()).unwrap_or_default()
+            repr(obj)
         ))
     };
     let (x, y): (f64, f64) = if let Ok(t) = obj.cast::<PyTuple>() {
@@ -57,7 +86,7 @@ fn vec2(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec2> {
             t.get_item(1)?.extract().map_err(|_| bad())?,
         )
     } else {
-        if obj.is_instance_of::<pyo3::types::PyString>() || obj.len().map_err(|_| bad())? != 2 {
+        if obj.is_instance_of::<PyString>() || obj.len().map_err(|_| bad())? != 2 {
             return Err(bad());
         }
         (
@@ -68,21 +97,47 @@ fn vec2(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec2> {
     Ok(Vec2::new(x, y))
 }
 
-/// An optional pair (zero when not given).
+/// An optional pair (zero when not given, RVO2's `(0, 0)` default).
 fn optional_vec2(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Vec2> {
     obj.map_or(Ok(Vec2::zeros()), |v| vec2(v, name))
 }
 
-/// A non-negative id (agent, vertex, line); negative ids are `IndexError`.
-fn index(value: i64, name: &str) -> PyResult<usize> {
-    usize::try_from(value)
-        .map_err(|_| PyIndexError::new_err(format!("{name} = {value} is negative")))
+/// A whole number where RVO2 declares `size_t`: an int (anything with
+/// `__index__`, numpy ints included) or an integral float such as `10.0`,
+/// which configs written for Python-RVO2 pass. `10.5`, NaN and inf are a
+/// `ValueError`, a non-number a `TypeError`, both naming the argument.
+/// Ints beyond i64 saturate, so the range checks of the callers name them.
+fn whole(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<i64> {
+    if let Ok(v) = obj.extract::<i64>() {
+        return Ok(v);
+    }
+    if obj.is_instance_of::<PyInt>() {
+        return Ok(if obj.lt(0)? { i64::MIN } else { i64::MAX });
+    }
+    match obj.extract::<f64>() {
+        // `as` saturates; integral floats past i64 only need to stay out of range.
+        Ok(f) if f.is_finite() && f.fract() == 0.0 => Ok(f as i64),
+        Ok(f) => Err(PyValueError::new_err(format!(
+            "{name} must be a whole number, got {f}"
+        ))),
+        Err(_) => Err(PyTypeError::new_err(format!(
+            "{name} must be an integer, got {}",
+            repr(obj)
+        ))),
+    }
 }
 
-/// A non-negative count (maxNeighbors).
-fn count(value: i64, name: &str) -> PyResult<usize> {
-    usize::try_from(value)
-        .map_err(|_| PyValueError::new_err(format!("invalid {name}: must be >= 0, got {value}")))
+/// A non-negative id (agent, neighbour, vertex, line); negative ids are `IndexError`.
+fn index(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    usize::try_from(whole(obj, name)?)
+        .map_err(|_| PyIndexError::new_err(format!("{name} = {} is negative", repr(obj))))
+}
+
+/// A non-negative count (max_neighbors).
+fn count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    usize::try_from(whole(obj, name)?).map_err(|_| {
+        PyValueError::new_err(format!("invalid {name}: must be >= 0, got {}", repr(obj)))
+    })
 }
 
 fn pair(v: Vec2) -> (f64, f64) {
@@ -90,8 +145,8 @@ fn pair(v: Vec2) -> (f64, f64) {
 }
 
 /// Drop-in for Python-RVO2's ``rvo2.PyRVOSimulator`` (same constructor, method
-/// names and argument order; tuples of floats back). Computes in float64
-/// where RVO2 uses float32.
+/// names, keyword names and argument order; tuples of floats back). Computes
+/// in float64 where RVO2 uses float32.
 #[pyclass(name = "PyRVOSimulator", module = "prl_rs.rvo2")]
 pub struct PyRvoSimulator {
     sim: RvoSimulator,
@@ -103,16 +158,17 @@ impl PyRvoSimulator {
         what: &str,
         f: impl FnOnce(&RvoSimulator) -> Result<T, OrcaError>,
     ) -> PyResult<T> {
-        run_held(what, || f(&self.sim))?.map_err(orca_error)
+        run_held(what, || f(&self.sim))?.map_err(|e| orca_error(e, SNAKE))
     }
 
     fn set<T>(
         &mut self,
         what: &str,
+        names: Names,
         f: impl FnOnce(&mut RvoSimulator) -> Result<T, OrcaError>,
     ) -> PyResult<T> {
         let sim = &mut self.sim;
-        run_held(what, || f(sim))?.map_err(orca_error)
+        run_held(what, || f(sim))?.map_err(|e| orca_error(e, names))
     }
 }
 
@@ -124,15 +180,15 @@ impl PyRvoSimulator {
     fn new(
         timeStep: f64,
         neighborDist: f64,
-        maxNeighbors: i64,
+        maxNeighbors: &Bound<'_, PyAny>,
         timeHorizon: f64,
         timeHorizonObst: f64,
         radius: f64,
         maxSpeed: f64,
         velocity: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let velocity = optional_vec2(velocity, "velocity")?;
         let max_neighbors = count(maxNeighbors, "maxNeighbors")?;
+        let velocity = optional_vec2(velocity, "velocity")?;
         let sim = run_held("PyRVOSimulator()", || {
             RvoSimulator::new(
                 timeStep,
@@ -145,7 +201,7 @@ impl PyRvoSimulator {
                 velocity,
             )
         })?
-        .map_err(orca_error)?;
+        .map_err(|e| orca_error(e, CAMEL))?;
         Ok(PyRvoSimulator { sim })
     }
 
@@ -157,7 +213,7 @@ impl PyRvoSimulator {
         &mut self,
         pos: &Bound<'_, PyAny>,
         neighborDist: Option<f64>,
-        maxNeighbors: Option<i64>,
+        maxNeighbors: Option<&Bound<'_, PyAny>>,
         timeHorizon: Option<f64>,
         timeHorizonObst: Option<f64>,
         radius: Option<f64>,
@@ -175,25 +231,45 @@ impl PyRvoSimulator {
             ("velocity", velocity.is_some()),
         ];
         if given.iter().all(|(_, g)| !g) {
-            return self.set("addAgent", |s| s.add_agent(position));
+            return self.set("addAgent", ADD_AGENT, |s| s.add_agent(position));
         }
-        let missing: Vec<&str> = given.iter().filter(|(_, g)| !g).map(|(n, _)| *n).collect();
-        if !missing.is_empty() {
+        // RVO2 silently ignores a partial set when neighborDist is None; we refuse it.
+        let (
+            Some(neighbor_dist),
+            Some(max_neighbors),
+            Some(time_horizon),
+            Some(time_horizon_obst),
+            Some(radius),
+            Some(max_speed),
+            Some(velocity),
+        ) = (
+            neighborDist,
+            maxNeighbors,
+            timeHorizon,
+            timeHorizonObst,
+            radius,
+            maxSpeed,
+            velocity,
+        )
+        else {
+            let missing: Vec<&str> = given.iter().filter(|(_, g)| !g).map(|(n, _)| *n).collect();
             return Err(PyValueError::new_err(format!(
                 "addAgent: pass only 'pos', or pass all parameters (missing: {})",
                 missing.join(", ")
             )));
-        }
-        let params = AgentParams {
-            neighbor_dist: neighborDist.unwrap_or_default(),
-            max_neighbors: count(maxNeighbors.unwrap_or_default(), "maxNeighbors")?,
-            time_horizon: timeHorizon.unwrap_or_default(),
-            time_horizon_obst: timeHorizonObst.unwrap_or_default(),
-            radius: radius.unwrap_or_default(),
-            max_speed: maxSpeed.unwrap_or_default(),
-            velocity: optional_vec2(velocity, "velocity")?,
         };
-        self.set("addAgent", |s| s.add_agent_with(position, &params))
+        let params = AgentParams {
+            neighbor_dist,
+            max_neighbors: count(max_neighbors, "maxNeighbors")?,
+            time_horizon,
+            time_horizon_obst,
+            radius,
+            max_speed,
+            velocity: vec2(velocity, "velocity")?,
+        };
+        self.set("addAgent", ADD_AGENT, |s| {
+            s.add_agent_with(position, &params)
+        })
     }
 
     /// Adds a polygon obstacle (counter-clockwise vertex list; two vertices =
@@ -209,7 +285,7 @@ impl PyRvoSimulator {
             .enumerate()
             .map(|(i, v)| vec2(v, &format!("vertices[{i}]")))
             .collect::<PyResult<Vec<Vec2>>>()?;
-        self.set("addObstacle", |s| s.add_obstacle(&points))
+        self.set("addObstacle", SNAKE, |s| s.add_obstacle(&points))
     }
 
     fn processObstacles(&mut self, py: Python<'_>) -> PyResult<()> {
@@ -230,8 +306,8 @@ impl PyRvoSimulator {
         self.sim.time_step()
     }
 
-    fn setTimeStep(&mut self, timeStep: f64) -> PyResult<()> {
-        self.set("setTimeStep", |s| s.set_time_step(timeStep))
+    fn setTimeStep(&mut self, time_step: f64) -> PyResult<()> {
+        self.set("setTimeStep", SNAKE, |s| s.set_time_step(time_step))
     }
 
     fn getNumAgents(&self) -> usize {
@@ -242,193 +318,242 @@ impl PyRvoSimulator {
         self.sim.num_obstacle_vertices()
     }
 
-    #[pyo3(signature = (neighborDist, maxNeighbors, timeHorizon, timeHorizonObst, radius, maxSpeed, velocity = None))]
+    #[pyo3(signature = (neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, radius, max_speed, velocity = None))]
     #[allow(clippy::too_many_arguments)]
     fn setAgentDefaults(
         &mut self,
-        neighborDist: f64,
-        maxNeighbors: i64,
-        timeHorizon: f64,
-        timeHorizonObst: f64,
+        neighbor_dist: f64,
+        max_neighbors: &Bound<'_, PyAny>,
+        time_horizon: f64,
+        time_horizon_obst: f64,
         radius: f64,
-        maxSpeed: f64,
+        max_speed: f64,
         velocity: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
         let params = AgentParams {
-            neighbor_dist: neighborDist,
-            max_neighbors: count(maxNeighbors, "maxNeighbors")?,
-            time_horizon: timeHorizon,
-            time_horizon_obst: timeHorizonObst,
+            neighbor_dist,
+            max_neighbors: count(max_neighbors, "max_neighbors")?,
+            time_horizon,
+            time_horizon_obst,
             radius,
-            max_speed: maxSpeed,
+            max_speed,
             velocity: optional_vec2(velocity, "velocity")?,
         };
-        self.set("setAgentDefaults", |s| s.set_agent_defaults(params))
+        self.set("setAgentDefaults", SNAKE, |s| s.set_agent_defaults(params))
     }
 
-    fn getAgentPosition(&self, agentNo: i64) -> PyResult<(f64, f64)> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentPosition(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentPosition", |s| s.agent_position(id))
             .map(pair)
     }
 
-    fn getAgentVelocity(&self, agentNo: i64) -> PyResult<(f64, f64)> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentVelocity(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentVelocity", |s| s.agent_velocity(id))
             .map(pair)
     }
 
-    fn getAgentPrefVelocity(&self, agentNo: i64) -> PyResult<(f64, f64)> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentPrefVelocity(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentPrefVelocity", |s| s.agent_pref_velocity(id))
             .map(pair)
     }
 
-    fn getAgentRadius(&self, agentNo: i64) -> PyResult<f64> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentRadius(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentRadius", |s| s.agent_radius(id))
     }
 
-    fn getAgentMaxSpeed(&self, agentNo: i64) -> PyResult<f64> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentMaxSpeed(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentMaxSpeed", |s| s.agent_max_speed(id))
     }
 
-    fn getAgentNeighborDist(&self, agentNo: i64) -> PyResult<f64> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentNeighborDist(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentNeighborDist", |s| s.agent_neighbor_dist(id))
     }
 
-    fn getAgentMaxNeighbors(&self, agentNo: i64) -> PyResult<usize> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentMaxNeighbors(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentMaxNeighbors", |s| s.agent_max_neighbors(id))
     }
 
-    fn getAgentTimeHorizon(&self, agentNo: i64) -> PyResult<f64> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentTimeHorizon(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentTimeHorizon", |s| s.agent_time_horizon(id))
     }
 
-    fn getAgentTimeHorizonObst(&self, agentNo: i64) -> PyResult<f64> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentTimeHorizonObst(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentTimeHorizonObst", |s| s.agent_time_horizon_obst(id))
     }
 
-    fn setAgentPosition(&mut self, agentNo: i64, position: &Bound<'_, PyAny>) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
+    fn setAgentPosition(
+        &mut self,
+        agent_no: &Bound<'_, PyAny>,
+        position: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
         let v = vec2(position, "position")?;
-        self.set("setAgentPosition", |s| s.set_agent_position(id, v))
+        self.set("setAgentPosition", SNAKE, |s| s.set_agent_position(id, v))
     }
 
-    fn setAgentVelocity(&mut self, agentNo: i64, velocity: &Bound<'_, PyAny>) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
+    fn setAgentVelocity(
+        &mut self,
+        agent_no: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
         let v = vec2(velocity, "velocity")?;
-        self.set("setAgentVelocity", |s| s.set_agent_velocity(id, v))
+        self.set("setAgentVelocity", SNAKE, |s| s.set_agent_velocity(id, v))
     }
 
+    /// RVO2 names the preferred velocity argument ``velocity`` here.
     fn setAgentPrefVelocity(
         &mut self,
-        agentNo: i64,
-        prefVelocity: &Bound<'_, PyAny>,
+        agent_no: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        let v = vec2(prefVelocity, "prefVelocity")?;
-        self.set("setAgentPrefVelocity", |s| s.set_agent_pref_velocity(id, v))
+        let id = index(agent_no, "agent_no")?;
+        let v = vec2(velocity, "velocity")?;
+        self.set(
+            "setAgentPrefVelocity",
+            &[("pref_velocity", "velocity")],
+            |s| s.set_agent_pref_velocity(id, v),
+        )
     }
 
-    fn setAgentRadius(&mut self, agentNo: i64, radius: f64) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        self.set("setAgentRadius", |s| s.set_agent_radius(id, radius))
+    fn setAgentRadius(&mut self, agent_no: &Bound<'_, PyAny>, radius: f64) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
+        self.set("setAgentRadius", SNAKE, |s| s.set_agent_radius(id, radius))
     }
 
-    fn setAgentMaxSpeed(&mut self, agentNo: i64, maxSpeed: f64) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        self.set("setAgentMaxSpeed", |s| s.set_agent_max_speed(id, maxSpeed))
-    }
-
-    fn setAgentNeighborDist(&mut self, agentNo: i64, neighborDist: f64) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        self.set("setAgentNeighborDist", |s| {
-            s.set_agent_neighbor_dist(id, neighborDist)
+    fn setAgentMaxSpeed(&mut self, agent_no: &Bound<'_, PyAny>, max_speed: f64) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
+        self.set("setAgentMaxSpeed", SNAKE, |s| {
+            s.set_agent_max_speed(id, max_speed)
         })
     }
 
-    fn setAgentMaxNeighbors(&mut self, agentNo: i64, maxNeighbors: i64) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        let n = count(maxNeighbors, "maxNeighbors")?;
-        self.set("setAgentMaxNeighbors", |s| s.set_agent_max_neighbors(id, n))
-    }
-
-    fn setAgentTimeHorizon(&mut self, agentNo: i64, timeHorizon: f64) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        self.set("setAgentTimeHorizon", |s| {
-            s.set_agent_time_horizon(id, timeHorizon)
+    fn setAgentNeighborDist(
+        &mut self,
+        agent_no: &Bound<'_, PyAny>,
+        neighbor_dist: f64,
+    ) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
+        self.set("setAgentNeighborDist", SNAKE, |s| {
+            s.set_agent_neighbor_dist(id, neighbor_dist)
         })
     }
 
-    fn setAgentTimeHorizonObst(&mut self, agentNo: i64, timeHorizonObst: f64) -> PyResult<()> {
-        let id = index(agentNo, "agentNo")?;
-        self.set("setAgentTimeHorizonObst", |s| {
-            s.set_agent_time_horizon_obst(id, timeHorizonObst)
+    fn setAgentMaxNeighbors(
+        &mut self,
+        agent_no: &Bound<'_, PyAny>,
+        max_neighbors: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
+        let n = count(max_neighbors, "max_neighbors")?;
+        self.set("setAgentMaxNeighbors", SNAKE, |s| {
+            s.set_agent_max_neighbors(id, n)
         })
     }
 
-    fn getAgentNumAgentNeighbors(&self, agentNo: i64) -> PyResult<usize> {
-        let id = index(agentNo, "agentNo")?;
+    fn setAgentTimeHorizon(
+        &mut self,
+        agent_no: &Bound<'_, PyAny>,
+        time_horizon: f64,
+    ) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
+        self.set("setAgentTimeHorizon", SNAKE, |s| {
+            s.set_agent_time_horizon(id, time_horizon)
+        })
+    }
+
+    /// The one setter RVO2 gives a camelCase argument.
+    fn setAgentTimeHorizonObst(
+        &mut self,
+        agent_no: &Bound<'_, PyAny>,
+        timeHorizonObst: f64,
+    ) -> PyResult<()> {
+        let id = index(agent_no, "agent_no")?;
+        self.set(
+            "setAgentTimeHorizonObst",
+            &[("time_horizon_obst", "timeHorizonObst")],
+            |s| s.set_agent_time_horizon_obst(id, timeHorizonObst),
+        )
+    }
+
+    fn getAgentNumAgentNeighbors(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentNumAgentNeighbors", |s| {
             s.agent_num_agent_neighbors(id)
         })
     }
 
-    fn getAgentAgentNeighbor(&self, agentNo: i64, neighborNo: i64) -> PyResult<usize> {
-        let id = index(agentNo, "agentNo")?;
-        let k = index(neighborNo, "neighborNo")?;
+    fn getAgentAgentNeighbor(
+        &self,
+        agent_no: &Bound<'_, PyAny>,
+        neighbor_no: &Bound<'_, PyAny>,
+    ) -> PyResult<usize> {
+        let id = index(agent_no, "agent_no")?;
+        let k = index(neighbor_no, "neighbor_no")?;
         self.get("getAgentAgentNeighbor", |s| s.agent_agent_neighbor(id, k))
     }
 
-    fn getAgentNumObstacleNeighbors(&self, agentNo: i64) -> PyResult<usize> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentNumObstacleNeighbors(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentNumObstacleNeighbors", |s| {
             s.agent_num_obstacle_neighbors(id)
         })
     }
 
-    fn getAgentObstacleNeighbor(&self, agentNo: i64, neighborNo: i64) -> PyResult<usize> {
-        let id = index(agentNo, "agentNo")?;
-        let k = index(neighborNo, "neighborNo")?;
+    /// RVO2 calls the neighbour index ``obstacle_no`` here.
+    fn getAgentObstacleNeighbor(
+        &self,
+        agent_no: &Bound<'_, PyAny>,
+        obstacle_no: &Bound<'_, PyAny>,
+    ) -> PyResult<usize> {
+        let id = index(agent_no, "agent_no")?;
+        let k = index(obstacle_no, "obstacle_no")?;
         self.get("getAgentObstacleNeighbor", |s| {
             s.agent_obstacle_neighbor(id, k)
         })
     }
 
-    fn getAgentNumORCALines(&self, agentNo: i64) -> PyResult<usize> {
-        let id = index(agentNo, "agentNo")?;
+    fn getAgentNumORCALines(&self, agent_no: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let id = index(agent_no, "agent_no")?;
         self.get("getAgentNumORCALines", |s| s.agent_num_orca_lines(id))
     }
 
     /// ``(point_x, point_y, direction_x, direction_y)`` of the agent's
-    /// ``lineNo``-th ORCA line of the last step (obstacle lines first), as
+    /// ``line_no``-th ORCA line of the last step (obstacle lines first), as
     /// Python-RVO2 returns it.
-    fn getAgentORCALine(&self, agentNo: i64, lineNo: i64) -> PyResult<(f64, f64, f64, f64)> {
-        let id = index(agentNo, "agentNo")?;
-        let k = index(lineNo, "lineNo")?;
+    fn getAgentORCALine(
+        &self,
+        agent_no: &Bound<'_, PyAny>,
+        line_no: &Bound<'_, PyAny>,
+    ) -> PyResult<(f64, f64, f64, f64)> {
+        let id = index(agent_no, "agent_no")?;
+        let k = index(line_no, "line_no")?;
         self.get("getAgentORCALine", |s| s.agent_orca_line(id, k))
             .map(|l| (l.point.x, l.point.y, l.direction.x, l.direction.y))
     }
 
-    fn getObstacleVertex(&self, vertexNo: i64) -> PyResult<(f64, f64)> {
-        let id = index(vertexNo, "vertexNo")?;
+    fn getObstacleVertex(&self, vertex_no: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let id = index(vertex_no, "vertex_no")?;
         self.get("getObstacleVertex", |s| s.obstacle_vertex(id))
             .map(pair)
     }
 
-    fn getNextObstacleVertexNo(&self, vertexNo: i64) -> PyResult<usize> {
-        let id = index(vertexNo, "vertexNo")?;
+    fn getNextObstacleVertexNo(&self, vertex_no: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let id = index(vertex_no, "vertex_no")?;
         self.get("getNextObstacleVertexNo", |s| s.next_obstacle_vertex_no(id))
     }
 
-    fn getPrevObstacleVertexNo(&self, vertexNo: i64) -> PyResult<usize> {
-        let id = index(vertexNo, "vertexNo")?;
+    fn getPrevObstacleVertexNo(&self, vertex_no: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let id = index(vertex_no, "vertex_no")?;
         self.get("getPrevObstacleVertexNo", |s| s.prev_obstacle_vertex_no(id))
     }
 
