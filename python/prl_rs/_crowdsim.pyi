@@ -114,7 +114,15 @@ class BatchEnv:
     def take_finished(self) -> dict[str, npt.NDArray]:
         """Records of the episodes finished since the last call, as columns of equal length:
         env_index, seed, event, time, path_length, min_separation, discomfort_steps, steps,
-        discounted_return."""
+        discounted_return. Only the newest ``record_capacity`` are kept between calls."""
+    def set_record_capacity(self, capacity: int | None) -> None:
+        """Keep at most ``capacity`` records (the newest; None = all, for a caller that drains
+        them). Default max(4096, num_envs): an undrained batch keeps flat memory."""
+    @property
+    def record_capacity(self) -> int | None: ...
+    @property
+    def records_dropped(self) -> int:
+        """Records dropped because the buffer was full, since construction."""
     def lookahead(
         self, predictor: Predictor = "constant_velocity", candidates: F64 | None = None
     ) -> dict[str, npt.NDArray]:

@@ -6,51 +6,19 @@
 //! rather than expose a half-updated state.
 
 use crowdsim::batch::{BatchEnv, ROBOT_DIM};
-use crowdsim::config::EnvConfig;
 use crowdsim::lookahead::Predictor;
 use crowdsim::orca_robot::VelocitySource;
 use numpy::PyArrayDyn;
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::PyDict;
 
 use crate::arrays::{
     discrete_actions, finite_float_rows, finite_floats, owned_to_numpy, to_numpy, u64_list,
 };
+use crate::config::config_from_py;
 use crate::errors::{config_error, crowd_error};
 use crate::guard;
-
-/// Config from a dict (turned into JSON by Python's `json`), JSON text, or None (defaults).
-pub fn config_from_py(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<EnvConfig> {
-    let text: String = match config {
-        None => "{}".to_string(),
-        Some(c) if c.is_none() => "{}".to_string(),
-        Some(c) if c.is_instance_of::<PyString>() => c.extract()?,
-        Some(c) if c.is_instance_of::<PyDict>() => {
-            let kwargs = PyDict::new(py);
-            kwargs.set_item("allow_nan", false)?;
-            py.import("json")?
-                .call_method("dumps", (c,), Some(&kwargs))
-                .map_err(|e| {
-                    if e.is_instance_of::<PyValueError>(py) {
-                        PyValueError::new_err(format!(
-                            "config values must be finite (JSON has no NaN/inf): {e}"
-                        ))
-                    } else {
-                        PyTypeError::new_err(format!("config is not JSON-serialisable: {e}"))
-                    }
-                })?
-                .extract()?
-        }
-        Some(c) => {
-            return Err(PyTypeError::new_err(format!(
-                "config must be a dict, a JSON string or None, got {}",
-                c.get_type().name()?
-            )))
-        }
-    };
-    guard::run_held("config parsing", || EnvConfig::from_json(&text))?.map_err(config_error)
-}
 
 fn positive_count(value: i64, name: &str) -> PyResult<usize> {
     if value <= 0 {
@@ -319,7 +287,8 @@ impl PyBatchEnv {
         ))
     }
 
-    /// Records of the episodes finished since the last call, as equal-length columns.
+    /// Records of the episodes finished since the last call (the newest
+    /// record_capacity of them), as equal-length columns.
     fn take_finished<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.check()?;
         let records = self.env.take_finished();
@@ -373,6 +342,34 @@ impl PyBatchEnv {
             owned_to_numpy(py, col_f(&|r| r.discounted_return), &[k])?,
         )?;
         Ok(out)
+    }
+
+    /// Keep at most ``capacity`` finished-episode records (the newest; None =
+    /// all, for a caller that drains them with take_finished). The default is
+    /// max(4096, num_envs), so an undrained batch keeps flat memory.
+    #[pyo3(signature = (capacity))]
+    fn set_record_capacity(&mut self, capacity: Option<i64>) -> PyResult<()> {
+        self.check()?;
+        let cap = match capacity {
+            None => None,
+            Some(c) => Some(usize::try_from(c).map_err(|_| {
+                PyValueError::new_err(format!("capacity must be >= 0 or None, got {c}"))
+            })?),
+        };
+        self.env.set_record_capacity(cap);
+        Ok(())
+    }
+
+    /// The record bound (None = unbounded).
+    #[getter]
+    fn record_capacity(&self) -> Option<usize> {
+        self.env.record_capacity()
+    }
+
+    /// Records dropped because the buffer was full, since construction.
+    #[getter]
+    fn records_dropped(&self) -> u64 {
+        self.env.records_dropped()
     }
 
     /// One-step lookahead of every candidate in every env (state unchanged).

@@ -13,6 +13,9 @@
 //! * Without autoreset an ended env is frozen until reset: its action is
 //!   ignored, its observation and event stay, reward 0, terminated =
 //!   truncated = false, `active` false, dmin = inf.
+//! * Finished-episode records go to a bounded buffer (`records` module):
+//!   the newest `max(4096, N)` by default, so a caller that never calls
+//!   `take_finished` keeps flat memory; `set_record_capacity(None)` keeps all.
 
 use rayon::prelude::*;
 use rayon::ThreadPool;
@@ -20,6 +23,7 @@ use rayon::ThreadPool;
 use crate::config::EnvConfig;
 use crate::episode::{Episode, EpisodeRecord, Status, World};
 use crate::error::{ConfigError, CrowdError};
+use crate::records::EpisodeRecords;
 use crate::reward::Event;
 use crate::robot::{Command, Motion, RobotState, NUM_DISCRETE_ACTIONS};
 use crate::scenario::HumanState;
@@ -69,7 +73,7 @@ pub struct BatchEnv {
     final_robot_obs: Vec<f64>,
     final_human_obs: Vec<f64>,
     dmin: Vec<f64>,
-    records: Vec<EpisodeRecord>,
+    records: EpisodeRecords,
 }
 
 impl std::fmt::Debug for BatchEnv {
@@ -125,7 +129,7 @@ impl BatchEnv {
             final_robot_obs: vec![0.0; num_envs * ROBOT_DIM],
             final_human_obs: vec![0.0; num_envs * hd],
             dmin: vec![f64::INFINITY; num_envs],
-            records: Vec::new(),
+            records: EpisodeRecords::default_for(num_envs),
             world,
         })
     }
@@ -437,13 +441,30 @@ impl BatchEnv {
         &self.dmin
     }
 
-    /// Records of episodes finished since the last `take_finished`, in (step, env) order.
-    pub fn records(&self) -> &[EpisodeRecord] {
+    /// Records of episodes finished since the last `take_finished`, in (step,
+    /// env) order: the newest `record_capacity()` of them.
+    pub fn records(&self) -> &EpisodeRecords {
         &self.records
     }
 
+    /// The kept records, oldest first; the buffer is left empty.
     pub fn take_finished(&mut self) -> Vec<EpisodeRecord> {
-        std::mem::take(&mut self.records)
+        self.records.take()
+    }
+
+    /// Keep at most `capacity` records (None = all, for callers that drain
+    /// them); lowering it drops the oldest.
+    pub fn set_record_capacity(&mut self, capacity: Option<usize>) {
+        self.records.set_capacity(capacity);
+    }
+
+    pub fn record_capacity(&self) -> Option<usize> {
+        self.records.capacity()
+    }
+
+    /// Records dropped because the buffer was full (since `new`).
+    pub fn records_dropped(&self) -> u64 {
+        self.records.dropped()
     }
 
     /// Seed of each env's current episode.

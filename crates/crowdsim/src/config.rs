@@ -12,6 +12,29 @@ use crate::Vec2;
 /// Largest accepted `num_humans` (keeps scenario generation and buffers bounded).
 pub const MAX_HUMANS: usize = 64;
 
+// Magnitude bounds (ours). Finite is not enough: `circle_radius = 1e308` is
+// finite, but squared distances overflow to inf and ORCA turns them into NaN.
+// Within these bounds every derived quantity stays far from overflow: a body
+// moves at most MAX_SPEED · MAX_TIME = 1e9 m in an episode, squared 1e18;
+// ORCA's products with 1 / MIN_TIME stay below 1e45; a return is at most
+// MAX_EPISODE_STEPS · MAX_REWARD · MAX_LENGTH · MAX_TIME = 1e30.
+/// Largest accepted length, m: |coordinates|, radii, distances, widths.
+pub const MAX_LENGTH: f64 = 1e6;
+/// Largest accepted speed, m/s (`robot_v_pref`, `human_v_pref`, `random_v_pref_range`).
+pub const MAX_SPEED: f64 = 1e3;
+/// Shortest accepted `time_step` and ORCA time horizon, s (RVO2 divides by them).
+pub const MIN_TIME: f64 = 1e-3;
+/// Longest accepted time, s (`time_limit`, time horizons).
+pub const MAX_TIME: f64 = 1e6;
+/// Most steps an episode may take, (time_limit - timeout_margin) / time_step
+/// (keeps the u32 step counter and callers' per-episode buffers bounded).
+pub const MAX_EPISODE_STEPS: f64 = 1e6;
+/// Largest accepted |reward constant| (`success_reward`, `collision_penalty`,
+/// `discomfort_penalty_factor`).
+pub const MAX_REWARD: f64 = 1e6;
+/// Most obstacle vertices in all (RVO2's obstacle tree is built in quadratic time).
+pub const MAX_OBSTACLE_VERTICES: usize = 1024;
+
 /// How humans are placed at reset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -179,6 +202,18 @@ fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
+/// `|v| <= bound`; NaN passes here and is refused by the finiteness checks.
+fn at_most(field: &str, v: f64, bound: f64, name: &str, unit: &str) -> Result<(), ConfigError> {
+    if v.abs() > bound {
+        Err(err(
+            field,
+            format!("must be at most {bound:e}{unit} in magnitude ({name}), got {v:e}"),
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 fn point(field: &str, p: [f64; 2]) -> Result<(), ConfigError> {
     if p.iter().all(|c| c.is_finite()) {
         Ok(())
@@ -290,12 +325,6 @@ impl EnvConfig {
         positive("human_v_pref", self.human_v_pref)?;
         point("robot_start", self.robot_start)?;
         point("robot_goal", self.robot_goal)?;
-        if (self.robot_goal_vec() - self.robot_start_vec()).norm() <= self.robot_radius {
-            return Err(err(
-                "robot_goal",
-                "must be farther than robot_radius from robot_start",
-            ));
-        }
         range("random_v_pref_range", self.random_v_pref_range)?;
         range("random_radius_range", self.random_radius_range)?;
         finite("rotation_limit", self.rotation_limit)?;
@@ -316,7 +345,102 @@ impl EnvConfig {
         non_negative("human_safety_space", self.human_safety_space)?;
         non_negative("orca_radius_padding", self.orca_radius_padding)?;
         non_negative("goal_slowdown_dist", self.goal_slowdown_dist)?;
+        // After the bounds, so that an absurd robot_radius is named as such.
+        self.validate_bounds()?;
+        if (self.robot_goal_vec() - self.robot_start_vec()).norm() <= self.robot_radius {
+            return Err(err(
+                "robot_goal",
+                "must be farther than robot_radius from robot_start",
+            ));
+        }
         self.validate_obstacles()
+    }
+
+    /// The magnitude bounds (see `MAX_LENGTH` and the others for why).
+    fn validate_bounds(&self) -> Result<(), ConfigError> {
+        let length = |field: &str, v: f64| at_most(field, v, MAX_LENGTH, "MAX_LENGTH", " m");
+        for (field, v) in [
+            ("circle_radius", self.circle_radius),
+            ("square_width", self.square_width),
+            ("robot_radius", self.robot_radius),
+            ("human_radius", self.human_radius),
+            ("random_radius_range", self.random_radius_range[1]),
+            ("discomfort_dist", self.discomfort_dist),
+            ("human_neighbor_dist", self.human_neighbor_dist),
+            ("human_safety_space", self.human_safety_space),
+            ("orca_radius_padding", self.orca_radius_padding),
+            ("goal_slowdown_dist", self.goal_slowdown_dist),
+        ] {
+            length(field, v)?;
+        }
+        for (field, p) in [
+            ("robot_start", self.robot_start),
+            ("robot_goal", self.robot_goal),
+        ] {
+            length(field, p[0])?;
+            length(field, p[1])?;
+        }
+        for (field, v) in [
+            ("robot_v_pref", self.robot_v_pref),
+            ("human_v_pref", self.human_v_pref),
+            ("random_v_pref_range", self.random_v_pref_range[1]),
+        ] {
+            at_most(field, v, MAX_SPEED, "MAX_SPEED", " m/s")?;
+        }
+        for (field, v) in [
+            ("time_step", self.time_step),
+            ("human_time_horizon", self.human_time_horizon),
+            ("human_time_horizon_obst", self.human_time_horizon_obst),
+        ] {
+            if v < MIN_TIME {
+                return Err(err(
+                    field,
+                    format!("must be at least {MIN_TIME:e} s (MIN_TIME), got {v:e}"),
+                ));
+            }
+        }
+        for (field, v) in [
+            ("time_limit", self.time_limit),
+            ("human_time_horizon", self.human_time_horizon),
+            ("human_time_horizon_obst", self.human_time_horizon_obst),
+        ] {
+            at_most(field, v, MAX_TIME, "MAX_TIME", " s")?;
+        }
+        let steps = (self.time_limit - self.timeout_margin) / self.time_step;
+        if steps > MAX_EPISODE_STEPS {
+            return Err(err(
+                "time_limit",
+                format!(
+                    "(time_limit - timeout_margin) / time_step = {steps:e} steps is more than \
+                     {MAX_EPISODE_STEPS:e} (MAX_EPISODE_STEPS)"
+                ),
+            ));
+        }
+        for (field, v) in [
+            ("success_reward", self.success_reward),
+            ("collision_penalty", self.collision_penalty),
+            ("discomfort_penalty_factor", self.discomfort_penalty_factor),
+        ] {
+            at_most(field, v, MAX_REWARD, "MAX_REWARD", "")?;
+        }
+        let vertices: usize = self.obstacles.iter().map(Vec::len).sum();
+        if vertices > MAX_OBSTACLE_VERTICES {
+            return Err(err(
+                "obstacles",
+                format!(
+                    "{vertices} vertices in all is more than {MAX_OBSTACLE_VERTICES} \
+                     (MAX_OBSTACLE_VERTICES)"
+                ),
+            ));
+        }
+        for (i, poly) in self.obstacles.iter().enumerate() {
+            for (j, v) in poly.iter().enumerate() {
+                let field = format!("obstacles[{i}][{j}]");
+                length(&field, v[0])?;
+                length(&field, v[1])?;
+            }
+        }
+        Ok(())
     }
 
     fn validate_obstacles(&self) -> Result<(), ConfigError> {

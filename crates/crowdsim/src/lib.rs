@@ -17,6 +17,7 @@ pub mod error;
 pub mod lookahead;
 pub mod observation;
 pub mod orca_robot;
+pub mod records;
 pub mod reward;
 pub mod robot;
 pub mod scenario;

@@ -36,10 +36,14 @@ impl BatchEnv {
         source: VelocitySource,
         out: &mut [f64],
     ) -> Result<(), CrowdError> {
-        if !(safety_space.is_finite() && safety_space >= 0.0) {
+        // Bounded like the config's lengths: 1e308 is finite but its square is not.
+        let max = crate::config::MAX_LENGTH;
+        if !(safety_space.is_finite() && (0.0..=max).contains(&safety_space)) {
             return Err(CrowdError::InvalidArgument {
                 what: "safety_space",
-                message: format!("must be finite and >= 0, got {safety_space}"),
+                message: format!(
+                    "must be finite, >= 0 and at most {max:e} m (MAX_LENGTH), got {safety_space}"
+                ),
             });
         }
         check_len("out", self.envs.len() * 2, out.len())?;

@@ -184,7 +184,10 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
     def pop_episode_records(self) -> dict[str, np.ndarray]:
         """Columns (equal-length arrays) of the episodes finished since the last call:
         env_index, seed, event, time, path_length, min_separation, discomfort_steps, steps,
-        discounted_return. Records accumulate in Rust (under 100 bytes each) until popped."""
+        discounted_return. Records wait in Rust (about 64 bytes each) until popped, in a
+        bounded buffer that keeps the newest max(4096, num_envs), so a job that never pops
+        them keeps flat memory; ``sim.records_dropped`` counts the ones it lost. To keep every
+        record between pops, call ``sim.set_record_capacity(None)`` (or pass a larger bound)."""
         return self.sim.take_finished()
 
     def discrete_action_set(self) -> np.ndarray:
