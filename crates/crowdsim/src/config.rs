@@ -45,6 +45,17 @@ pub enum Scenario {
     Mixed,
 }
 
+/// Which random stream draws the scenario of a seed (docs/design.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScenarioRng {
+    /// `Pcg64::seed_from_u64(seed)` (ours): any u64 seed.
+    Pcg64,
+    /// numpy's legacy MT19937 after `np.random.seed(seed)`, CrowdNav's draws:
+    /// seed s is CrowdNav's scene of seed s (seeds below 2^32).
+    Crowdnav,
+}
+
 /// Robot kinematics.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -80,6 +91,7 @@ impl Observability {
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
     pub scenario: Scenario,
+    pub scenario_rng: ScenarioRng,
     pub num_humans: usize,
     pub circle_radius: f64,
     pub square_width: f64,
@@ -131,6 +143,7 @@ impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
             scenario: Scenario::CircleCrossing,
+            scenario_rng: ScenarioRng::Pcg64,
             num_humans: 5,
             circle_radius: 4.0,
             square_width: 10.0,
@@ -309,6 +322,14 @@ impl EnvConfig {
         finite("mixed_circle_probability", self.mixed_circle_probability)?;
         if !(0.0..=1.0).contains(&self.mixed_circle_probability) {
             return Err(err("mixed_circle_probability", "must lie in [0, 1]"));
+        }
+        // CrowdNav has no per-episode circle/square coin to reproduce.
+        if self.scenario_rng == ScenarioRng::Crowdnav && self.scenario == Scenario::Mixed {
+            return Err(err(
+                "scenario_rng",
+                "\"crowdnav\" reproduces circle_crossing and square_crossing only; \
+                 scenario \"mixed\" is ours (use scenario_rng = \"pcg64\")",
+            ));
         }
         positive("time_step", self.time_step)?;
         positive("time_limit", self.time_limit)?;

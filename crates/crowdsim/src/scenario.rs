@@ -1,7 +1,14 @@
 //! Scenario generation: where humans start and go, as CrowdNav draws them.
 //!
-//! Each episode is fully determined by (config, seed): the RNG is
-//! `rand_pcg::Pcg64::seed_from_u64(seed)` and the draw order is
+//! Each episode is fully determined by (config, seed). The uniform stream u is
+//! chosen by `scenario_rng`:
+//! * `pcg64` (default): `rand_pcg::Pcg64::seed_from_u64(seed)`, `u = random::<f64>()`;
+//! * `crowdnav`: numpy's legacy MT19937 after `np.random.seed(seed)`,
+//!   `u = np.random.random()` ([`numpy_legacy`]), so seed s is CrowdNav's
+//!   scene of seed s (test case i = seed 1000 + i), number for number.
+//!
+//! The draw order, the same for both, is CrowdNav's (`crowd_sim.py`
+//! `generate_*_crossing_human`):
 //! 1. `Mixed` only: one uniform u, circle crossing when u < mixed_circle_probability;
 //! 2. per human i = 0..n, in order:
 //!    * `randomize_attributes`: v_pref ~ U(range), then radius ~ U(range);
@@ -19,16 +26,21 @@
 //! is drawn again too; and where CrowdNav would loop forever (a crowded
 //! ring), a human not placed within `MAX_PLACEMENT_ATTEMPTS` draws restarts
 //! the placement of all humans (the RNG stream continues), at most
-//! `MAX_RESTARTS` times, then `CrowdError::ScenarioGeneration`.
+//! `MAX_RESTARTS` times, then `CrowdError::ScenarioGeneration`. Under
+//! `crowdnav` there is no restart (it would leave CrowdNav's stream): a human
+//! gets all `MAX_PLACEMENT_ATTEMPTS · MAX_RESTARTS` draws, as CrowdNav would.
+
+pub mod numpy_legacy;
 
 use rand::Rng;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use crate::collision::ObstacleGeometry;
-use crate::config::{EnvConfig, Scenario};
+use crate::config::{EnvConfig, Scenario, ScenarioRng};
 use crate::error::CrowdError;
 use crate::Vec2;
+use numpy_legacy::NumpyLegacy;
 
 /// Draws per human before the placement of the whole episode starts over.
 pub const MAX_PLACEMENT_ATTEMPTS: usize = 1_000;
@@ -52,6 +64,22 @@ pub struct HumanState {
 pub enum Layout {
     Circle,
     Square,
+}
+
+/// The uniform [0, 1) stream of one episode (see the module docs).
+enum Draws {
+    Pcg64(Pcg64),
+    // Boxed: MT19937's 2.5 kB state would size every `Draws` (clippy).
+    Numpy(Box<NumpyLegacy>),
+}
+
+impl Draws {
+    fn uniform(&mut self) -> f64 {
+        match self {
+            Draws::Pcg64(rng) => rng.random::<f64>(),
+            Draws::Numpy(rng) => rng.random(),
+        }
+    }
 }
 
 struct Placed {
@@ -82,12 +110,32 @@ pub fn generate(
     seed: u64,
     out: &mut Vec<HumanState>,
 ) -> Result<Layout, CrowdError> {
-    let mut rng = Pcg64::seed_from_u64(seed);
+    let (mut rng, attempts, restarts) = match config.scenario_rng {
+        ScenarioRng::Pcg64 => (
+            Draws::Pcg64(Pcg64::seed_from_u64(seed)),
+            MAX_PLACEMENT_ATTEMPTS,
+            MAX_RESTARTS,
+        ),
+        ScenarioRng::Crowdnav => {
+            let rng = NumpyLegacy::seed(seed).ok_or_else(|| CrowdError::InvalidArgument {
+                what: "seed",
+                message: format!(
+                    "{seed} is out of range for scenario_rng = \"crowdnav\": \
+                     np.random.seed takes 0 <= seed < 2^32"
+                ),
+            })?;
+            (
+                Draws::Numpy(Box::new(rng)),
+                MAX_PLACEMENT_ATTEMPTS * MAX_RESTARTS,
+                1,
+            )
+        }
+    };
     let layout = match config.scenario {
         Scenario::CircleCrossing => Layout::Circle,
         Scenario::SquareCrossing => Layout::Square,
         Scenario::Mixed => {
-            if rng.random::<f64>() < config.mixed_circle_probability {
+            if rng.uniform() < config.mixed_circle_probability {
                 Layout::Circle
             } else {
                 Layout::Square
@@ -96,8 +144,16 @@ pub fn generate(
     };
     let mut placed: Vec<Placed> = Vec::with_capacity(config.num_humans + 1);
     let mut last_failed = 0;
-    for _ in 0..MAX_RESTARTS {
-        match place_all(config, obstacles, layout, &mut rng, &mut placed, out) {
+    for _ in 0..restarts {
+        match place_all(
+            config,
+            obstacles,
+            layout,
+            &mut rng,
+            attempts,
+            &mut placed,
+            out,
+        ) {
             Ok(()) => return Ok(layout),
             Err(human) => last_failed = human,
         }
@@ -105,7 +161,7 @@ pub fn generate(
     Err(CrowdError::ScenarioGeneration {
         seed,
         human: last_failed,
-        attempts: MAX_PLACEMENT_ATTEMPTS * MAX_RESTARTS,
+        attempts: attempts * restarts,
     })
 }
 
@@ -114,7 +170,8 @@ fn place_all(
     config: &EnvConfig,
     obstacles: &ObstacleGeometry,
     layout: Layout,
-    rng: &mut Pcg64,
+    rng: &mut Draws,
+    attempts: usize,
     placed: &mut Vec<Placed>,
     out: &mut Vec<HumanState>,
 ) -> Result<(), usize> {
@@ -130,8 +187,8 @@ fn place_all(
         let (v_pref, radius) = if config.randomize_attributes {
             let [vlo, vhi] = config.random_v_pref_range;
             let [rlo, rhi] = config.random_radius_range;
-            let v = vlo + (vhi - vlo) * rng.random::<f64>();
-            let r = rlo + (rhi - rlo) * rng.random::<f64>();
+            let v = vlo + (vhi - vlo) * rng.uniform();
+            let r = rlo + (rhi - rlo) * rng.uniform();
             (v, r)
         } else {
             (config.human_v_pref, config.human_radius)
@@ -141,10 +198,10 @@ fn place_all(
         let (start, goal) = match layout {
             Layout::Circle => {
                 let mut found = None;
-                for _ in 0..MAX_PLACEMENT_ATTEMPTS {
-                    let angle = rng.random::<f64>() * std::f64::consts::TAU;
-                    let nx = (rng.random::<f64>() - 0.5) * v_pref;
-                    let ny = (rng.random::<f64>() - 0.5) * v_pref;
+                for _ in 0..attempts {
+                    let angle = rng.uniform() * std::f64::consts::TAU;
+                    let nx = (rng.uniform() - 0.5) * v_pref;
+                    let ny = (rng.uniform() - 0.5) * v_pref;
                     let p = Vec2::new(
                         config.circle_radius * angle.cos() + nx,
                         config.circle_radius * angle.sin() + ny,
@@ -158,11 +215,11 @@ fn place_all(
             }
             Layout::Square => {
                 let w = config.square_width;
-                let sign = if rng.random::<f64>() > 0.5 { -1.0 } else { 1.0 };
+                let sign = if rng.uniform() > 0.5 { -1.0 } else { 1.0 };
                 let mut start = None;
-                for _ in 0..MAX_PLACEMENT_ATTEMPTS {
-                    let px = rng.random::<f64>() * w * 0.5 * sign;
-                    let py = (rng.random::<f64>() - 0.5) * w;
+                for _ in 0..attempts {
+                    let px = rng.uniform() * w * 0.5 * sign;
+                    let py = (rng.uniform() - 0.5) * w;
                     let p = Vec2::new(px, py);
                     if far_from(p, radius, margin, placed, true, false) && clear(p) {
                         start = Some(p);
@@ -171,9 +228,9 @@ fn place_all(
                 }
                 let start = start.ok_or(give_up)?;
                 let mut goal = None;
-                for _ in 0..MAX_PLACEMENT_ATTEMPTS {
-                    let gx = rng.random::<f64>() * w * 0.5 * -sign;
-                    let gy = (rng.random::<f64>() - 0.5) * w;
+                for _ in 0..attempts {
+                    let gx = rng.uniform() * w * 0.5 * -sign;
+                    let gy = (rng.uniform() - 0.5) * w;
                     let g = Vec2::new(gx, gy);
                     if far_from(g, radius, margin, placed, false, true) && clear(g) {
                         goal = Some(g);
