@@ -6,6 +6,7 @@ known answers; the CLI runs for real on the Rust simulator (a few cases)."""
 import csv
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -167,7 +168,18 @@ def test_runner_rejects_bad_arguments():
         run_cases(StillPolicy(), {}, [1], gamma=1.5, env_factory=FakeBatch)
 
 
-def _result(tmp_path, name, method, seeds):
+def _identity(method, predictor="static", seed=0, observability="partial", il_source="finite_difference"):
+    from prl_rs.evaluate.identity import baseline_identity
+
+    if method == "ORCA":
+        return baseline_identity("orca", {"observability": "partial", "scenario": "circle_crossing",
+                                          "num_humans": 5})
+    return {"method": method, "policy": method.lower(), "predictor": predictor,
+            "observability": observability, "il_source": il_source, "train_seed": seed,
+            "scenario": "circle_crossing", "num_humans": 5, "git_commit": "abc"}
+
+
+def _result(tmp_path, name, method, seeds, identity=None):
     run, _ = evaluate_policy(
         StillPolicy(),
         {"time_step": DT},
@@ -178,7 +190,8 @@ def _result(tmp_path, name, method, seeds):
         env_factory=FakeBatch,
     )
     return gather(
-        [run], label=method, method=method, config={"time_step": DT}, seeds=seeds, gamma=GAMMA
+        [run], label=method, method=method, config={"time_step": DT}, seeds=seeds, gamma=GAMMA,
+        extra=identity,
     )
 
 
@@ -217,14 +230,16 @@ def test_outputs_json_csv_and_aggregate(tmp_path):
 
 
 def test_compare_table_has_ours_beside_the_paper(tmp_path):
-    for name, method in (("a", "P-RL"), ("b", "P-RL"), ("c", "ORCA")):
-        report.write_outputs(_result(tmp_path, name, method, case_seeds(8)), tmp_path / name)
+    for name, method, seed in (("a", "P-RL", 0), ("b", "P-RL", 1), ("c", "ORCA", None)):
+        report.write_outputs(_result(tmp_path, name, method, case_seeds(8),
+                                     _identity(method, seed=seed)), tmp_path / name)
     rows = cmp.comparison_rows(cmp.load_results([tmp_path / "a", tmp_path / "b", tmp_path / "c"]))
-    assert [r["method"] for r in rows] == ["P-RL", "ORCA"]
-    assert rows[0]["runs"] == 2 and rows[0]["paper"] == (0.90, 0.05, 12.21)
+    assert [r["method"] for r in rows] == ["P-RL (static)", "ORCA"]
+    assert rows[0]["runs"] == 2 and rows[0]["train_seeds"] == [0, 1]
+    assert rows[0]["paper"] == (0.90, 0.05, 12.21)
     assert rows[1]["paper"] is None
     md = cmp.to_markdown(rows)
-    assert "| P-RL (2 runs) |" in md and "0.90" in md and "12.21" in md
+    assert "| P-RL (static), 2 seeds |" in md and "0.90" in md and "12.21" in md
     assert "reported in the P-RL paper" in md
     assert (
         main(
@@ -233,6 +248,52 @@ def test_compare_table_has_ours_beside_the_paper(tmp_path):
         == 0
     )
     assert "ORCA" in (tmp_path / "cmp" / "table1.md").read_text()
+
+
+def test_compare_pools_only_runs_that_differ_in_the_training_seed(tmp_path):
+    dirs = {
+        "static0": _identity("P-RL", "static", 0),
+        "static1": _identity("P-RL", "static", 1),
+        "cv0": _identity("P-RL", "constant_velocity", 0),
+        "oracle0": _identity("P-RL", "oracle", 0),
+        "full0": _identity("SARL", "constant_velocity", 0, observability="full"),
+        "demos0": _identity("P-RL", "static", 0, il_source="oracle"),
+    }
+    other_commit = {**_identity("P-RL", "static", 2), "git_commit": "def"}
+    dirs["static2_other_code"] = other_commit
+    for name, identity in dirs.items():
+        report.write_outputs(_result(tmp_path, name, identity["method"], case_seeds(8), identity),
+                             tmp_path / name)
+    # The same agent evaluated on other cases is not pooled either.
+    report.write_outputs(_result(tmp_path, "static0_h", "P-RL", case_seeds(6),
+                                 _identity("P-RL", "static", 0)), tmp_path / "static0_h")
+    rows = cmp.comparison_rows(cmp.load_results([tmp_path / n for n in [*dirs, "static0_h"]]))
+    labels = [r["method"] for r in rows]
+    assert labels[0] == "P-RL (static) [static0]" and rows[0]["runs"] == 2
+    assert "P-RL (const. vel.)" in labels and "P-RL (oracle)" in labels
+    assert "SARL (const. vel., full obs.)" in labels
+    assert "P-RL (static, oracle demos)" in labels
+    assert len(rows) == 7  # static{0,1}; cv; oracle; full; demos; other commit; other cases
+    by_label = {r["method"]: r for r in rows}
+    assert by_label["P-RL (oracle)"]["paper"] is None  # hidden state: not the paper's setting
+    assert by_label["P-RL (static, oracle demos)"]["paper"] is None
+    assert by_label["SARL (const. vel., full obs.)"]["paper"] is None
+
+
+def test_compare_refuses_one_training_seed_twice(tmp_path):
+    for name in ("a", "b"):
+        report.write_outputs(_result(tmp_path, name, "P-RL", case_seeds(8),
+                                     _identity("P-RL", seed=0)), tmp_path / name)
+    with pytest.raises(ValueError, match="training seed 0"):
+        cmp.load_results([tmp_path / "a", tmp_path / "b"])
+
+
+def test_compare_never_pools_files_without_identity(tmp_path):
+    for name in ("a", "b"):
+        report.write_outputs(_result(tmp_path, name, "P-RL", case_seeds(8)), tmp_path / name)
+    rows = cmp.comparison_rows(cmp.load_results([tmp_path / "a", tmp_path / "b"]))
+    assert [r["method"] for r in rows] == ["P-RL [a]", "P-RL [b]"]
+    assert all(r["paper"] is None for r in rows)
 
 
 def test_compare_missing_metrics_is_a_clear_error(tmp_path, capsys):
@@ -370,33 +431,53 @@ def test_cli_on_a_tiny_training_run(tiny_run, tmp_path):
     assert data["method"] == "P-RL" and data["gamma"] == pytest.approx(0.9)
     assert data["runs"][0]["metrics"]["num_cases"] == 6
     assert data["env_config"]["observability"] == "partial"
-    # two runs aggregate (the same run twice: spread 0)
+    # the run's identity, at the top level
+    assert (data["policy"], data["predictor"], data["observability"]) == (
+        "prl", "constant_velocity", "partial")
+    assert (data["il_source"], data["train_seed"]) == ("finite_difference", 0)
+    assert (data["scenario"], data["num_humans"]) == ("circle_crossing", 5)
+    assert data["git_commit"] and data["label"] == "P-RL (const. vel.)"
+    # two seeds of one setting aggregate: a copy of the run with another train.seed
+    # (the same network: spread 0)
+    twin = tmp_path / "twin"
+    shutil.copytree(tiny_run, twin, ignore=shutil.ignore_patterns("eval", "tb"))
+    cfg = (twin / "config.toml").read_text()
+    (twin / "config.toml").write_text(cfg.replace("seed = 0\n", "seed = 1\n", 1))
     out = tmp_path / "agg"
-    assert (
-        main(["--run", str(tiny_run), "--run", str(tiny_run), "--cases", "4", "--out", str(out)])
-        == 0
-    )
-    agg = json.loads((out / "metrics.json").read_text())["aggregate"]
-    assert agg["success_rate"]["std"] == 0.0 and agg["success_rate"]["n"] == 2
+    assert main(["--run", str(tiny_run), "--run", str(twin), "--cases", "4", "--out", str(out)]) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["aggregate"]["success_rate"]["std"] == 0.0
+    assert data["aggregate"]["success_rate"]["n"] == 2 and data["train_seed"] == [0, 1]
+    # the same seed twice, or runs that differ in more than the seed, are refused
+    assert main(["--run", str(tiny_run), "--run", str(tiny_run), "--cases", "4",
+                 "--out", str(tmp_path / "x")]) == 2
+    (twin / "config.toml").write_text(cfg.replace("seed = 0\n", "seed = 1\n", 1).replace(
+        'predictor = "constant_velocity"', 'predictor = "static"'))
+    assert main(["--run", str(tiny_run), "--run", str(twin), "--cases", "4",
+                 "--out", str(tmp_path / "y")]) == 2
     # the comparison table finds RUN/eval/metrics.json
     assert main(["--compare", str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
-    assert "| P-RL |" in (tmp_path / "cmp" / "table1.md").read_text()
-    # a partial-observability network cannot be fed full observations
-    assert (
-        main(
-            [
-                "--run",
-                str(tiny_run),
-                "--cases",
-                "2",
-                "--observability",
-                "full",
-                "--out",
-                str(tmp_path / "full"),
-            ]
-        )
-        == 2
-    )
+    assert "| P-RL (const. vel.) |" in (tmp_path / "cmp" / "table1.md").read_text()
+
+
+@needs_env
+@pytest.mark.parametrize("override", [
+    ["--observability", "full"], ["--kinematics", "unicycle"], ["--set", "time_step=0.1"],
+])
+def test_cli_refuses_settings_the_agent_cannot_honour(tiny_run, tmp_path, override, capsys):
+    assert main(["--run", str(tiny_run), "--cases", "2", *override,
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "cannot act under" in capsys.readouterr().out
+
+
+@needs_env
+@pytest.mark.parametrize("cases", [
+    ["--offset", "1000", "--cases", "5"],  # seeds 2000..2004: its imitation episodes
+    ["--seeds", "1003,2005"],
+])
+def test_cli_refuses_to_test_a_run_on_its_training_seeds(tiny_run, tmp_path, cases, capsys):
+    assert main(["--run", str(tiny_run), *cases, "--out", str(tmp_path / "o")]) == 2
+    assert "trained on seeds 2000..2007" in capsys.readouterr().out
 
 
 @needs_env

@@ -21,6 +21,14 @@ Every array comes from Rust in one copy; ``infos`` holds only arrays:
 env just reset; the ended episode's time is in its record, see
 :meth:`CrowdNavVectorEnv.pop_episode_records`).
 
+Episode starts: ``episode_start`` (N,) bool is true for the envs whose latest
+observation is the first of an episode: every env after ``reset()``, the
+masked ones after ``reset(options={"reset_mask": m})``, and, with autoreset,
+those that ended in the last ``step`` (gymnasium's SAME_STEP convention: an
+env with ``terminated | truncated`` returns its next episode's first
+observation). Agents that keep a history of frames
+(``prl_rs.policies.ValueAgent``) read it to restart that env's history.
+
 Seeds: ``reset(seed=s)`` gives env i the seed ``s + i``; with autoreset, env
 i's k-th later episode (k = 1, 2, ...) uses ``s + i + k*N``, so no two
 episodes of the batch share a seed. ``reset(seed=[s_0, ..., s_{N-1}])`` sets
@@ -99,6 +107,8 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
         self._discrete = action_type == "discrete"
         self._seed_start = seed_start
         self._was_reset = False
+        self.num_actions = int(self.sim.num_actions)
+        self.episode_start = np.zeros(self.num_envs, dtype=bool)
 
     # gymnasium API -------------------------------------------------------
 
@@ -112,16 +122,26 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
         int_seed = seed if isinstance(seed, int | np.integer) else None
         if int_seed is not None and int_seed < 0:
             raise ValueError(f"seed must be non-negative, got {seed}")
-        super().reset(seed=int_seed)
+        # gymnasium's seeding takes Python ints only, and this env accepts numpy ones.
+        super().reset(seed=None if int_seed is None else int(int_seed))
         seeds = self._episode_seeds(seed)
-        if mask is not None:
-            indices = self._mask_indices(mask)
+        indices = None if mask is None else self._mask_indices(mask)
+        if indices is not None and not self._was_reset:
+            # A partial first reset would leave envs never reset (and autoreset unset).
+            if len(indices) < self.num_envs:
+                raise ValueError("reset_mask: the first reset must reset every env")
+            mask = indices = None
+        if indices is not None:
             self.sim.reset_envs(indices, seeds[indices])
+            self.episode_start = np.zeros(self.num_envs, dtype=bool)
+            self.episode_start[indices] = True
         else:
             self.sim.reset(seeds)
+            self.episode_start = np.ones(self.num_envs, dtype=bool)
         if self.autoreset and mask is None:
             # Later episodes continue above every seed used so far (see the module docs).
-            self.sim.set_autoreset(int(seeds.max()) + 1, 1)
+            # Modulo 2**64: the Rust seed streams wrap there too.
+            self.sim.set_autoreset((int(seeds.max()) + 1) % 2**64, 1)
         elif not self.autoreset:
             self.sim.disable_autoreset()
         self._was_reset = True
@@ -141,6 +161,7 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
         infos: dict[str, Any] = {"event": event, "dmin": dmin, "time": self.sim.time()}
         if self.autoreset:
             ended = terminated | truncated
+            self.episode_start = np.asarray(ended, dtype=bool).copy()
             if ended.any():
                 infos["final_obs"] = {
                     "robot": self.sim.final_robot_obs(),
@@ -148,6 +169,7 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
                 }
                 infos["_final_obs"] = ended
         else:
+            self.episode_start = np.zeros(self.num_envs, dtype=bool)
             infos["active"] = self.sim.active()
         return {"robot": robot, "humans": humans}, reward, terminated, truncated, infos
 
@@ -209,6 +231,8 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
         if isinstance(seed, int | np.integer):
             if seed < 0:
                 raise ValueError(f"seed must be non-negative, got {seed}")
+            if int(seed) + n > 2**64:
+                raise ValueError(f"seed + num_envs - 1 must be below 2**64, got seed = {seed}")
             return np.arange(int(seed), int(seed) + n, dtype=np.uint64)
         seeds = np.asarray(seed)
         if seeds.dtype.kind not in "iu":

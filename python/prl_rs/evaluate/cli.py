@@ -20,6 +20,7 @@ from typing import Any
 from rich.console import Console
 
 from prl_rs.evaluate import compare as cmp
+from prl_rs.evaluate import identity as ident
 from prl_rs.evaluate import report
 from prl_rs.evaluate.baselines import BACKENDS, BASELINES, DEFAULT_SAFETY_SPACE, make_baseline
 from prl_rs.evaluate.config import (
@@ -198,9 +199,13 @@ class _Source:
         base_config: dict[str, Any],
         gamma: float,
         make_policy,
+        run_cfg: dict[str, Any] | None = None,
+        identity: dict[str, Any] | None = None,
     ):
         self.name, self.source, self.method = name, source, method
         self.base_config, self.gamma, self.make_policy = base_config, gamma, make_policy
+        self.run_cfg = run_cfg  # None for a baseline
+        self.identity = identity  # None for a baseline until its env config is known
 
 
 def _sources(args) -> list[_Source]:
@@ -251,14 +256,35 @@ def _sources(args) -> list[_Source]:
                 env_config_of_run(run_cfg),
                 gamma,
                 make,
+                run_cfg=run_cfg,
+                identity=ident.run_identity(run_dir, run_cfg, policy),
             )
         )
     return out
 
 
-# Fields that change the layout of what the network reads: a trained agent can
-# only be tested with the value it was trained with.
-LAYOUT_FIELDS = ("observability",)
+def _check_seeds(src: _Source, seeds: list[int]) -> None:
+    """A run is never tested on the seeds it learned from."""
+    if src.run_cfg is None:
+        return
+    from prl_rs.train.config import training_seeds
+
+    try:
+        trained = training_seeds(src.run_cfg)
+    except (KeyError, TypeError):  # config.toml of another tool: nothing to check against
+        return
+    used = sorted(set(seeds).intersection(trained))
+    if used:
+        raise ValueError(
+            f"{src.source} trained on seeds {trained.start}..{trained.stop - 1}; the evaluation "
+            f"would test it on {len(used)} of them (first {used[0]}): choose --offset/--cases/"
+            "--seeds outside that range")
+
+
+# Fields a trained agent cannot honour with another value: the observation
+# layout its network reads, the motion model its lookahead candidates follow,
+# and the step its discount gamma^(dt * v_pref) and frame history assume.
+LAYOUT_FIELDS = ("observability", "kinematics", "time_step")
 
 
 def _check_agent(agent, cfg: dict[str, Any], run_dir: Path):
@@ -266,8 +292,8 @@ def _check_agent(agent, cfg: dict[str, Any], run_dir: Path):
     for key in LAYOUT_FIELDS:
         if key in trained and key in cfg and trained[key] != cfg[key]:
             raise ValueError(
-                f"{run_dir} was trained with {key}={trained[key]!r}; its network cannot read "
-                f"{key}={cfg[key]!r} observations (drop the override)"
+                f"{run_dir} was trained with {key}={trained[key]!r}; the trained agent cannot "
+                f"act under {key}={cfg[key]!r} (drop the override)"
             )
     return agent
 
@@ -308,6 +334,7 @@ def cmd_render(args, console: Console) -> int:
     seed = TEST_SEED_OFFSET + args.render
     if args.render < 0:
         raise ValueError(f"--render case must be non-negative, got {args.render}")
+    _check_seeds(src, [seed])
     cfg = _config_for(src, args)
     out = args.out or _default_out(args, sources) / f"case{args.render:04d}.gif"
     if out.suffix == "":
@@ -349,6 +376,10 @@ def cmd_evaluate(args, console: Console) -> int:
             "are not among the evaluated cases"
         )
     out = args.out or _default_out(args, sources)
+    for src in sources:
+        _check_seeds(src, seeds)
+    if len(sources) > 1:
+        ident.check_poolable([s.identity for s in sources], [s.source for s in sources])
     runs, cfg = [], None
     for src in sources:
         cfg_i = _config_for(src, args)
@@ -375,7 +406,10 @@ def cmd_evaluate(args, console: Console) -> int:
                 stem = f"traj-{src.name}-case{seed - TEST_SEED_OFFSET:04d}.png"
                 render.trajectory_png(tr, out / "trajectories" / stem, label=src.method)
     gammas = {s.gamma for s in sources}
-    label = args.label or sources[0].method
+    identity = sources[0].identity or ident.baseline_identity(args.policy, cfg)
+    if len(sources) > 1:
+        identity = {**identity, "train_seed": [s.identity["train_seed"] for s in sources]}
+    label = args.label or ident.label(identity)
     extra = (
         {
             "policy_args": {
@@ -393,7 +427,7 @@ def cmd_evaluate(args, console: Console) -> int:
         config=cfg,
         seeds=seeds,
         gamma=gammas.pop() if len(gammas) == 1 else None,
-        extra=extra,
+        extra={**identity, **extra},
     )
     report.print_result(result, console)
     paths = report.write_outputs(result, out)

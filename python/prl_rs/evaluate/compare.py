@@ -12,6 +12,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from prl_rs.evaluate import identity as ident
 from prl_rs.evaluate.metrics import aggregate_runs
 
 # Reported in the P-RL paper, Table 1 (500 random tests, partial observability).
@@ -42,33 +43,75 @@ def find_metrics(path: Path) -> Path:
 
 
 def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
-    """Per-run metrics grouped by method, in first-seen order."""
-    groups: dict[str, list[dict[str, Any]]] = {}
+    """Per-run metrics grouped into rows that may be averaged, in first-seen order.
+
+    A row holds runs whose recorded identity (``prl_rs.evaluate.identity``)
+    differs in the training seed alone and that were evaluated on the same
+    cases under the same env settings. Unlike runs get rows of their own,
+    labelled by what sets them apart; a metrics.json written before identities
+    were recorded is never pooled with another.
+    """
+    groups: dict[tuple, dict[str, Any]] = {}
     for p in paths:
         f = find_metrics(p)
         result = json.loads(f.read_text())
         if "runs" not in result:
             raise ValueError(f"{f}: not a prl_rs.evaluate metrics.json (no 'runs')")
-        method = result.get("method") or result.get("label") or Path(p).name
-        groups.setdefault(method, []).extend(r["metrics"] for r in result["runs"])
-    return groups
+        identity = ident.identity_of(result)
+        setting = (json.dumps(result.get("env_config"), sort_keys=True),
+                   json.dumps(result.get("seeds"), sort_keys=True))
+        if identity is None:
+            method = result.get("method") or result.get("label") or Path(p).name
+            key: tuple = ("legacy", str(f))
+            row_label = f"{method} [{Path(p).name}]"
+            paper_ok = False
+        else:
+            key = (ident.pool_key(identity), setting)
+            row_label = ident.label(identity)
+            paper_ok = not ident.uses_hidden_state(identity) and identity["observability"] == "partial"
+        seeds = identity["train_seed"] if identity else None
+        seeds = seeds if isinstance(seeds, list) else [seeds] * len(result["runs"])
+        group = groups.setdefault(key, {"label": row_label, "method": result.get("method"),
+                                        "paper_ok": paper_ok, "runs": [], "train_seeds": [],
+                                        "sources": []})
+        for run, seed in zip(result["runs"], seeds, strict=True):
+            if identity is not None and seed in group["train_seeds"]:
+                raise ValueError(f"{f}: training seed {seed} of {row_label} appears twice "
+                                 f"(also in {group['sources'][group['train_seeds'].index(seed)]})")
+            group["runs"].append(run["metrics"])
+            group["train_seeds"].append(seed)
+            group["sources"].append(str(f))
+    _disambiguate(list(groups.values()))
+    return {g["label"]: g for g in groups.values()}
+
+
+def _disambiguate(groups: list[dict[str, Any]]) -> None:
+    """Rows with the same label (same agent, other eval settings) get their dir name."""
+    seen: dict[str, int] = {}
+    for g in groups:
+        seen[g["label"]] = seen.get(g["label"], 0) + 1
+    for g in groups:
+        if seen[g["label"]] > 1:
+            g["label"] = f"{g['label']} [{Path(g['sources'][0]).parent.name}]"
 
 
 def _num(x: Any) -> float:
     return math.nan if x is None else float(x)
 
 
-def comparison_rows(groups: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+def comparison_rows(groups: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
-    for method, runs in groups.items():
+    for name, group in groups.items():
+        runs = group["runs"]
         clean = [{k: _num(m.get(k)) for k, _ in COLUMNS} for m in runs]
         agg = aggregate_runs(clean)
         rows.append(
             {
-                "method": method,
+                "method": name,
                 "runs": len(runs),
+                "train_seeds": group["train_seeds"],
                 "ours": {k: agg[k] for k, _ in COLUMNS},
-                "paper": PAPER_TABLE1.get(method),
+                "paper": PAPER_TABLE1.get(group["method"]) if group["paper_ok"] else None,
             }
         )
     return rows
@@ -92,7 +135,7 @@ def table_cells(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
         header += [f"{label} (ours)", f"{label} (paper)"]
     body = []
     for row in rows:
-        name = row["method"] + (f" ({row['runs']} runs)" if row["runs"] > 1 else "")
+        name = row["method"] + (f", {row['runs']} seeds" if row["runs"] > 1 else "")
         cells = [name]
         for i, (key, _) in enumerate(COLUMNS):
             cells += [_ours(row["ours"][key], key, row["runs"]), _paper(row, i)]
@@ -106,7 +149,9 @@ def to_markdown(rows: list[dict[str, Any]]) -> str:
     lines += ["| " + " | ".join(r) + " |" for r in body]
     note = (
         "\n(paper) = figures reported in the P-RL paper's Table 1, for reference only; "
-        "(ours) = this project's evaluation, mean ± std across runs where several.\n"
+        "(ours) = this project's evaluation, mean ± std across training seeds where several; "
+        "rows average only runs that differ in their training seed; (oracle) marks agents "
+        "that used hidden human state.\n"
     )
     return "\n".join(lines) + "\n" + note
 

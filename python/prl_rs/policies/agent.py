@@ -49,12 +49,16 @@ class ValueAgent:
 
     * ``reset(num_envs)``: start new episodes in every env (clears frame history).
     * ``reset_envs(indices)``: those envs start new episodes at the next ``act``.
-    * ``act(env, obs=None) -> np.ndarray[int64] (N,)``: push the observation
+    * ``act(env, obs=None, episode_start=None) -> np.ndarray[int64] (N,)``: push the observation
       ``obs`` (``{"robot": (N, 9), "humans": (N, H, D)}``, a (robot, humans)
       tuple, or None to read ``env.robot_obs()/human_obs()``) into the frame
       history and choose an action index per env with ``env.lookahead``.
       Call it once per step, before stepping the env. Envs reported inactive by
-      ``env.active()`` get action 0 and no network work.
+      ``env.active()`` get action 0 and no network work. ``episode_start``
+      (N,) bool marks the envs whose ``obs`` is the first of a new episode
+      (their history restarts from it); by default the env's own
+      ``episode_start`` attribute is used when it has one
+      (``CrowdNavVectorEnv``, whose autoreset starts episodes inside ``step``).
     * ``last_attention``: for P-RL, np.ndarray (N, k) of the belief module's
       weights over the k frames (oldest first, the last one the chosen
       action's predicted next frame) behind the latest decision (rows of
@@ -143,11 +147,20 @@ class ValueAgent:
         obs: Any = None,
         epsilon: float | np.ndarray = 0.0,
         rng: np.random.Generator | None = None,
+        episode_start: np.ndarray | None = None,
     ) -> np.ndarray:
         robot, humans = split_obs(env, obs)
         n = robot.shape[0]
         if self._fresh.shape[0] != n:
             raise ValueError(f"call reset({n}) before act: agent holds {self._fresh.shape[0]} envs")
+        if episode_start is None:
+            episode_start = getattr(env, "episode_start", None)
+        if episode_start is not None:
+            starts = np.asarray(episode_start, dtype=bool)
+            if starts.shape != (n,):
+                raise ValueError(f"episode_start must be a bool array of shape ({n},), "
+                                 f"got shape {starts.shape}")
+            self._fresh |= starts
         self.observe(robot, humans)
         has_active = hasattr(env, "active")
         active = np.asarray(env.active(), dtype=bool) if has_active else np.ones(n, bool)

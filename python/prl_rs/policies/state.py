@@ -125,3 +125,34 @@ class StateTransform:
 
     def __call__(self, robot: torch.Tensor, humans: torch.Tensor) -> torch.Tensor:
         return transform(robot, humans, self.observability, self.holonomic)
+
+
+# torch's elementwise CPU kernels run whole SIMD vectors and finish a tensor's
+# tail with scalar code, and split tensors of more than 32768 elements between
+# threads: sin/cos/atan2 of one frame can differ in the last bit with the
+# batch it is computed in. Blocks of a fixed frame count (a multiple of 32,
+# under 32768 elements per op) put every frame on the vector path alone, so
+# its features are the same whatever batch, resume or thread count.
+_GRAIN = 32768
+_LANES = 32
+
+
+def block_frames(num_humans: int) -> int:
+    """Frames per canonical block for ``num_humans`` humans."""
+    return _LANES * max(1, _GRAIN // (_LANES * max(1, num_humans)))
+
+
+def transform_canonical(transform_fn, robot: torch.Tensor, humans: torch.Tensor) -> torch.Tensor:
+    """``transform_fn(robot, humans)`` over frames (M, 9), (M, H, D) in fixed-size blocks,
+    bit-identical per frame whatever M and the neighbouring frames (see above)."""
+    m, h = robot.shape[0], humans.shape[1]
+    block = block_frames(h)
+    out = []
+    for start in range(0, m, block):
+        r, hu = robot[start : start + block], humans[start : start + block]
+        n = r.shape[0]
+        if n < block:  # pad with copies of the first frame (valid states, discarded)
+            r = torch.cat([r, r[:1].expand(block - n, -1)])
+            hu = torch.cat([hu, hu[:1].expand(block - n, -1, -1)])
+        out.append(transform_fn(r.contiguous(), hu.contiguous())[:n])
+    return torch.cat(out) if out else transform_fn(robot, humans)

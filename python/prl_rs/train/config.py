@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from prl_rs.evaluate.config import parse_value  # the evaluator's --set reads values alike
+from prl_rs.evaluate.runner import DEFAULT_CASES, TEST_SEED_OFFSET
 
 # The paper's protocol where it speaks, CrowdNav's where it is silent
 # (docs/design.md, "Training protocol").
@@ -28,8 +29,17 @@ DEFAULTS: dict[str, Any] = {
         "train_seed_start": 2000,  # CrowdNav: training episodes use seeds 2000, 2001, ...
         "torch_threads": 2,
         "sim_threads": 2,
-        "bootstrap_on_timeout": False,  # CrowdNav treats a timeout as terminal
+        # Only with rl.replay_timeouts: bootstrap a timeout's last step from V(next)
+        # instead of treating it as terminal (CrowdNav never stores timeouts at all).
+        "bootstrap_on_timeout": False,
         "checkpoint_every_rounds": 1,
+        # Cached replay features and per-round TD targets (the same function as the
+        # per-step path, in another floating-point order; docs/benchmarks.md).
+        "fast_updates": True,
+        # fast_updates: threads that each take a slice of every batch (one torch thread
+        # each); part of the result (the gradient is summed in slice order), unlike
+        # torch_threads, which only sets the speed of rollouts.
+        "grad_workers": 2,
         "stop_after_rounds": 0,  # > 0: stop (with a checkpoint) after this many RL rounds
         "progress": True,
     },
@@ -44,6 +54,7 @@ DEFAULTS: dict[str, Any] = {
         "lr": 0.01,
         "momentum": 0.9,
         "batch_size": 100,
+        "checkpoint_every_epochs": 5,  # also one right after the demonstrations
     },
     "rl": {
         "episodes": 4000,  # paper (CrowdNav 10000)
@@ -57,6 +68,10 @@ DEFAULTS: dict[str, Any] = {
         "epsilon_end": 0.01,  # paper (CrowdNav 0.1)
         "epsilon_decay_episodes": 4000,
         "predictor": "constant_velocity",
+        # CrowdNav's explorer stores an episode only if it ended in success or
+        # collision (imitation and RL alike); true also stores timeouts (our
+        # rule before 2026-12-15, kept measurable; docs/design.md).
+        "replay_timeouts": False,
     },
     "validation": {
         "every_episodes": 1000,
@@ -83,7 +98,8 @@ DEFAULTS: dict[str, Any] = {
 }
 
 # Settings that only steer a run, not its result: they may differ on --resume.
-RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_every_rounds"}
+RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_every_rounds",
+               "il.checkpoint_every_epochs"}
 
 SHIPPED = ("paper", "quick")
 PREDICTORS = ("constant_velocity", "static", "oracle")
@@ -176,7 +192,8 @@ def validate(cfg: dict[str, Any]) -> None:
 
     for name in (
         "train.parallel_envs", "train.torch_threads", "train.checkpoint_every_rounds",
-        "il.parallel_envs", "il.lr", "il.batch_size", "rl.lr", "rl.batch_size",
+        "train.grad_workers",
+        "il.parallel_envs", "il.checkpoint_every_epochs", "il.lr", "il.batch_size", "rl.lr", "rl.batch_size",
         "rl.replay_capacity", "rl.target_update_episodes", "validation.episodes",
         "prl.history", "prl.lstm_hidden", "lstm_rl.lstm_hidden",
     ):
@@ -199,6 +216,61 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["il"]["source"] not in ("oracle", "finite_difference"):
         got = cfg["il"]["source"]
         raise ValueError(f"il.source must be 'oracle' or 'finite_difference', got {got!r}")
+    if cfg["train"]["bootstrap_on_timeout"] and not cfg["rl"]["replay_timeouts"]:
+        raise ValueError("train.bootstrap_on_timeout = true needs rl.replay_timeouts = true "
+                         "(under CrowdNav's rule no timeout reaches the replay memory)")
+    check_seed_ranges(cfg)
+
+
+def seed_ranges(cfg: dict[str, Any]) -> dict[str, range]:
+    """The seeds a run draws its episodes from, by the config keys that set them."""
+    tc, il, rl, val = cfg["train"], cfg["il"], cfg["rl"], cfg["validation"]
+    start = tc["train_seed_start"]
+    ranges = {
+        "train.train_seed_start + il.episodes": range(start, start + il["episodes"]),
+        "train.train_seed_start + il.episodes + rl.episodes": range(
+            start + il["episodes"], start + il["episodes"] + rl["episodes"]),
+    }
+    if val["every_episodes"]:
+        ranges["validation.seed_start + validation.episodes"] = range(
+            val["seed_start"], val["seed_start"] + val["episodes"])
+    return ranges
+
+
+def training_seeds(cfg: dict[str, Any]) -> range:
+    """Seeds of the episodes a run learned from (imitation, then RL)."""
+    start = cfg["train"]["train_seed_start"]
+    return range(start, start + cfg["il"]["episodes"] + cfg["rl"]["episodes"])
+
+
+TEST_SEEDS = range(TEST_SEED_OFFSET, TEST_SEED_OFFSET + DEFAULT_CASES)
+
+
+def _overlap(a: range, b: range) -> range:
+    return range(max(a.start, b.start), min(a.stop, b.stop))
+
+
+def check_seed_ranges(cfg: dict[str, Any]) -> None:
+    """No training or validation episode may use a test seed (1000..1499), and
+    validation may not reuse training seeds: a ValueError names the keys."""
+    ranges = seed_ranges(cfg)
+    for name, seeds in ranges.items():
+        both = _overlap(seeds, TEST_SEEDS)
+        if len(both):
+            raise ValueError(
+                f"{name} covers seeds {seeds.start}..{seeds.stop - 1}, which overlap the test "
+                f"cases' seeds {TEST_SEEDS.start}..{TEST_SEEDS.stop - 1} (at "
+                f"{both.start}..{both.stop - 1}): move it (CrowdNav: training from 2000, "
+                "validation from 0)")
+    val = ranges.get("validation.seed_start + validation.episodes")
+    if val is not None:
+        both = _overlap(val, training_seeds(cfg))
+        if len(both):
+            raise ValueError(
+                f"validation.seed_start + validation.episodes covers seeds "
+                f"{val.start}..{val.stop - 1}, which overlap the training seeds "
+                f"(train.train_seed_start + il.episodes + rl.episodes) at "
+                f"{both.start}..{both.stop - 1}")
 
 
 def build_config(

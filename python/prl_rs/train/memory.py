@@ -1,29 +1,43 @@
-"""Replay memory of transitions over raw frames.
+"""Replay memory of transitions over raw frames, with their features cached.
 
 A frame is one observation flattened: robot (9) then humans (H*D), float32.
 An entry holds the state's k frames (oldest first), the next frame (the next
 state is ``state[1:] + next``), the reward, the bootstrap discount
 (gamma^(dt*v_pref), 0 at a terminal step) and, for imitation entries, a fixed
 value target (the discounted return) that replaces the TD target.
-Storing raw frames (not features) keeps the memory small enough to checkpoint
-every round (100000 P-RL entries with 5 humans: about 60 MB).
+
+The raw frames are what a checkpoint stores (100000 P-RL entries with 5
+humans: about 60 MB). With a ``featurize`` function the memory also keeps the
+state transform of every entry's k + 1 frames (state and next frame), computed
+once when the entry is pushed: the transform of a frame depends on that frame
+alone, so a gradient step can gather the features of a batch instead of
+recomputing them for the state and again for the next state. The cache is
+derived data: it is rebuilt from the frames on load, never saved.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import torch
 
+RAW_KEYS = ("states", "next_frames", "rewards", "discounts", "fixed_values", "is_fixed")
+
 
 class ReplayMemory:
-    def __init__(self, capacity: int, history: int, frame_dim: int):
+    def __init__(self, capacity: int, history: int, frame_dim: int,
+                 featurize: Callable[[torch.Tensor], torch.Tensor] | None = None):
         self.capacity = int(capacity)
+        self.history = int(history)
         self.states = torch.zeros(self.capacity, history, frame_dim)
         self.next_frames = torch.zeros(self.capacity, frame_dim)
         self.rewards = torch.zeros(self.capacity)
         self.discounts = torch.zeros(self.capacity)
         self.fixed_values = torch.zeros(self.capacity)
         self.is_fixed = torch.zeros(self.capacity, dtype=torch.bool)
+        self.featurize = featurize
+        self.features: torch.Tensor | None = None  # (capacity, k + 1, H, 13), allocated lazily
         self.position = 0  # next slot to write
         self.size = 0
 
@@ -52,33 +66,52 @@ class ReplayMemory:
         else:
             self.is_fixed[idx] = True
             self.fixed_values[idx] = fixed_values
+        self._featurize(idx)
         self.position = int((self.position + n) % self.capacity)
         self.size = min(self.capacity, self.size + n)
+
+    def _featurize(self, idx: torch.Tensor) -> None:
+        if self.featurize is None:
+            return
+        frames = torch.cat([self.states[idx], self.next_frames[idx, None]], dim=1)
+        feats = self.featurize(frames)
+        if self.features is None:
+            self.features = torch.zeros(self.capacity, *feats.shape[1:])
+        self.features[idx] = feats
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> torch.Tensor:
         """Indices of a uniform random batch (with replacement)."""
         return torch.as_tensor(rng.integers(0, self.size, size=batch_size), dtype=torch.long)
 
+    def sample_many(self, steps: int, batch_size: int, rng: np.random.Generator) -> torch.Tensor:
+        """(steps, batch_size) indices: the same draws as ``steps`` calls of ``sample``."""
+        return torch.as_tensor(rng.integers(0, self.size, size=(steps, batch_size)),
+                               dtype=torch.long)
+
+    def state_features(self, idx: torch.Tensor) -> torch.Tensor:
+        """Cached features (B, k, H, 13) of the states at idx."""
+        return self.features[idx, : self.history]
+
+    def next_state_features(self, idx: torch.Tensor) -> torch.Tensor:
+        """Cached features (B, k, H, 13) of the next states at idx."""
+        return self.features[idx, 1:]
+
     def state_dict(self) -> dict:
         n = self.size
         # Save only the filled part; slot order is kept so resume is exact.
-        return {
-            "capacity": self.capacity,
-            "position": self.position,
-            "size": n,
-            "states": self.states[:n].clone(),
-            "next_frames": self.next_frames[:n].clone(),
-            "rewards": self.rewards[:n].clone(),
-            "discounts": self.discounts[:n].clone(),
-            "fixed_values": self.fixed_values[:n].clone(),
-            "is_fixed": self.is_fixed[:n].clone(),
-        }
+        return {"capacity": self.capacity, "position": self.position, "size": n,
+                **{key: getattr(self, key)[:n].clone() for key in RAW_KEYS}}
 
     def load_state_dict(self, state: dict) -> None:
         if state["capacity"] != self.capacity or state["states"].shape[1:] != self.states.shape[1:]:
             raise ValueError("checkpoint replay memory does not match the config (capacity/shape)")
         n = state["size"]
-        for key in ("states", "next_frames", "rewards", "discounts", "fixed_values", "is_fixed"):
+        for key in RAW_KEYS:
             getattr(self, key)[:n] = state[key]
         self.position = state["position"]
         self.size = n
+        if n:
+            # Rebuilt in slot order, in pushes of the same size as training's rounds would not
+            # matter: the transform of a frame depends on that frame only.
+            for start in range(0, n, 8192):
+                self._featurize(torch.arange(start, min(n, start + 8192)))

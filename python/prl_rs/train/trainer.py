@@ -7,14 +7,24 @@ Phases (docs/design.md, "Training protocol"):
    discounted returns as value targets; ``il.epochs`` epochs of SGD over them.
 2. RL: rounds of ``train.parallel_envs`` episodes started together with the
    next training seeds and stepped until all have ended with the
-   epsilon-greedy lookahead agent; then ``rl.updates_per_episode * n`` gradient
-   steps on random batches with TD targets from a target network updated
-   every ``rl.target_update_episodes`` episodes; validation every
+   epsilon-greedy lookahead agent; success and collision episodes go to the
+   replay memory (CrowdNav's rule; ``rl.replay_timeouts`` adds timeouts);
+   then ``rl.updates_per_episode * n`` gradient steps on random batches with
+   TD targets from a target network updated every
+   ``rl.target_update_episodes`` episodes; validation every
    ``validation.every_episodes`` episodes.
 
-A checkpoint is written at round boundaries (after imitation, and every
-``train.checkpoint_every_rounds`` RL rounds): resuming from it replays the
-same computation as an uninterrupted run.
+Gradient steps (``train.fast_updates``, default on): the replay memory caches
+every entry's features, and the TD targets of all the batches of an RL round
+are computed before its first step in a few large target-network passes (the
+target network and the memory do not change within a round). Off, every step
+transforms its batch and runs the target network on it, as before 2026-12-15;
+both compute the same function, in a different floating-point order.
+
+A checkpoint is written after the demonstrations, every
+``il.checkpoint_every_epochs`` imitation epochs, at the end of imitation and
+every ``train.checkpoint_every_rounds`` RL rounds: resuming from it replays the
+same computation as an uninterrupted run, bit for bit.
 """
 
 from __future__ import annotations
@@ -24,6 +34,8 @@ import json
 import os
 import random
 import time
+import warnings
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -35,10 +47,12 @@ from prl_rs.policies.agent import ValueAgent
 from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.loading import MODEL_FORMAT  # model.pt is read there
 from prl_rs.policies.networks import make_network
-from prl_rs.policies.state import StateTransform
-from prl_rs.train import rollout
+from prl_rs.policies.state import StateTransform, transform_canonical
+from prl_rs.train import faults, rollout
 from prl_rs.train.config import RUN_CONTROL, differences, read_toml
+from prl_rs.train.identity import record_run_info
 from prl_rs.train.memory import ReplayMemory
+from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
 
@@ -71,6 +85,36 @@ def epsilon_at(rl_cfg: dict[str, Any], episodes: np.ndarray) -> np.ndarray:
         return np.full(len(episodes), end)
     frac = np.minimum(np.asarray(episodes, dtype=np.float64) / decay, 1.0)
     return start + (end - start) * frac
+
+
+# Rows per target-network pass when a round's TD targets are computed at once.
+TARGET_CHUNK = 4096
+
+
+def hidden_state_warnings(cfg: dict[str, Any]) -> list[str]:
+    """Settings that let the learner use what partial observability hides."""
+    if cfg["env"]["observability"] != "partial":
+        return []
+    out = []
+    if cfg["rl"]["predictor"] == "oracle":
+        out.append("rl.predictor = 'oracle' under partial observability: the lookahead uses the "
+                   "humans' true next states (hidden from the robot); its results are a "
+                   "reference, marked (oracle) in every table")
+    if cfg["il"]["source"] == "oracle":
+        out.append("il.source = 'oracle' under partial observability: the demonstrator plans "
+                   "with the humans' true velocities (hidden from the robot)")
+    return out
+
+
+@contextmanager
+def torch_threads(n: int):
+    """torch's intra-op threads set to n inside the block (gradient workers use 1 each)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _atomic_save(obj: Any, path: Path) -> None:
@@ -110,10 +154,15 @@ class Trainer:
         self.target = copy.deepcopy(self.model)
         self.history = self.model.history
         frame_dim = 9 + self.env_cfg["num_humans"] * self.human_dim
-        self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim)
+        self.fast = tc["fast_updates"]
+        self.grad = ParallelGrad(self.model, tc["grad_workers"]) if self.fast else None
+        self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
+                                   self.frame_features if self.fast else None)
         self.rng = np.random.default_rng(tc["seed"])
         self.optimizer = self._optimizer("il")
         self.phase = "il"  # "il" until imitation is done, then "rl", then "done"
+        self.il_demos_done = False
+        self.il_epochs = 0
         self.rl_episodes = 0
         self.rounds = 0
         self.elapsed = 0.0
@@ -124,6 +173,10 @@ class Trainer:
         self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
                                 self.cfg["rl"]["predictor"], policy)
         self._write_config()
+        self.run_info = record_run_info(self.run_dir, self.resumed)
+        self.warnings = hidden_state_warnings(self.cfg)
+        for message in self.warnings:
+            warnings.warn(message, stacklevel=2)
         self.start = time.perf_counter()
 
     # ---- config, checkpoint -------------------------------------------
@@ -155,6 +208,8 @@ class Trainer:
             "format": MODEL_FORMAT,
             "policy": self.policy,
             "phase": self.phase,
+            "il_demos_done": self.il_demos_done,
+            "il_epochs": self.il_epochs,
             "model": self.model.state_dict(),
             "target": self.target.state_dict(),
             "optimizer": self.optimizer.state_dict(),
@@ -174,6 +229,8 @@ class Trainer:
         if state.get("format") != MODEL_FORMAT or state.get("policy") != self.policy:
             raise ValueError("checkpoint.pt does not belong to this policy/format")
         self.phase = state["phase"]
+        self.il_demos_done = state.get("il_demos_done", self.phase != "il")
+        self.il_epochs = state.get("il_epochs", self.cfg["il"]["epochs"] if self.phase != "il" else 0)
         self.model.load_state_dict(state["model"])
         self.target.load_state_dict(state["target"])
         self.optimizer = self._optimizer("il" if self.phase == "il" else "rl")
@@ -188,14 +245,24 @@ class Trainer:
         return state["log_rows"]
 
     def save_model(self) -> None:
-        _atomic_save(model_payload(self.policy, self.model, self.cfg), self.run_dir / "model.pt")
+        payload = model_payload(self.policy, self.model, self.cfg)
+        payload["git_commit"] = self.run_info["git_commit"]
+        _atomic_save(payload, self.run_dir / "model.pt")
 
     # ---- learning -------------------------------------------------------
     def features(self, frames: torch.Tensor) -> torch.Tensor:
         robot, humans = rollout.unpack(frames, self.human_dim)
         return self.transform(robot, humans)
 
+    def frame_features(self, frames: torch.Tensor) -> torch.Tensor:
+        """Features of frames (M, j, F) -> (M, j, H, 13), the same per frame whatever M."""
+        m, j = frames.shape[:2]
+        robot, humans = rollout.unpack(frames.reshape(m * j, -1), self.human_dim)
+        feats = transform_canonical(self.transform, robot, humans)
+        return feats.reshape(m, j, *feats.shape[1:])
+
     def _targets(self, idx: torch.Tensor) -> torch.Tensor:
+        """TD targets of one batch from raw frames (the path of fast_updates = false)."""
         m = self.memory
         fixed = m.is_fixed[idx]
         if bool(fixed.all()):
@@ -206,9 +273,34 @@ class Trainer:
         td = m.rewards[idx] + m.discounts[idx] * v
         return torch.where(fixed, m.fixed_values[idx], td)
 
-    def _gradient_step(self, idx: torch.Tensor) -> torch.Tensor:
-        target = self._targets(idx)
-        value = self.model(self.features(self.memory.states[idx]))
+    def _round_targets(self, batches: torch.Tensor) -> torch.Tensor:
+        """TD targets (S, B) of all batches of a round from cached features: each distinct
+        entry's next state goes through the target network once, in large passes."""
+        m = self.memory
+        flat = batches.reshape(-1)
+        out = m.fixed_values[flat].clone()
+        learn = ~m.is_fixed[flat]
+        if bool(learn.any()):
+            entries, where = torch.unique(flat[learn], return_inverse=True)
+            with torch.no_grad():
+                v = torch.cat([self.target(m.next_state_features(entries[s : s + TARGET_CHUNK]))
+                               for s in range(0, len(entries), TARGET_CHUNK)])
+            td = m.rewards[entries] + m.discounts[entries] * v
+            out[learn] = td[where]
+        return out.reshape(batches.shape)
+
+    def _step_threads(self):
+        """Gradient steps of the fast path run one torch thread per worker."""
+        return torch_threads(1) if self.fast else nullcontext()
+
+    def _gradient_step(self, idx: torch.Tensor, target: torch.Tensor | None = None) -> torch.Tensor:
+        if self.fast:
+            if target is None:
+                target = self._round_targets(idx[None])[0]
+            return self.grad.step(self.memory.state_features(idx), target, self.optimizer)
+        else:
+            target = self._targets(idx)
+            value = self.model(self.features(self.memory.states[idx]))
         loss = torch.nn.functional.mse_loss(value, target)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -224,6 +316,35 @@ class Trainer:
 
     # ---- phases -----------------------------------------------------------
     def imitation(self, display: Display) -> None:
+        ic = self.cfg["il"]
+        if not self.il_demos_done:
+            self._demonstrations(display)
+            self.il_demos_done = True
+            self.checkpoint()
+        display.task("imitation epochs", ic["epochs"], self.il_epochs)
+        size = len(self.memory)
+        while size and self.il_epochs < ic["epochs"]:
+            t0 = time.perf_counter()
+            perm = torch.as_tensor(self.rng.permutation(size), dtype=torch.long)
+            losses = []
+            with self._step_threads():
+                for s in range(0, size, ic["batch_size"]):
+                    losses.append(self._gradient_step(perm[s : s + ic["batch_size"]]))
+                    faults.reached("il_epoch_step")
+            loss = float(torch.stack(losses).mean())
+            self.il_epochs += 1
+            self.log.write(self._stats_row("il_train", ic["episodes"], {}, loss, 0.0, 0.0,
+                                           time.perf_counter() - t0))
+            display.update("imitation epochs", 1, loss=loss)
+            faults.reached("il_epoch")
+            if self.il_epochs % ic["checkpoint_every_epochs"] == 0:
+                self.checkpoint()
+        self.phase = "rl"
+        self.optimizer = self._optimizer("rl")
+        self.target.load_state_dict(self.model.state_dict())
+
+    def _demonstrations(self, display: Display) -> None:
+        """ORCA-robot episodes; success and collision ones go to the memory with fixed targets."""
         ic, tc = self.cfg["il"], self.cfg["train"]
         total = ic["episodes"]
         display.task("imitation demos", total)
@@ -246,20 +367,7 @@ class Trainer:
             stats = rollout.round_stats(rnd, self.gamma, self.time_step)
             self.log.write(self._stats_row("il", done, stats, float("nan"), 0.0, t_roll))
             display.update("imitation demos", n, stats)
-        display.task("imitation epochs", ic["epochs"])
-        size = len(self.memory)
-        for _ in range(ic["epochs"] if size else 0):
-            t0 = time.perf_counter()
-            perm = torch.as_tensor(self.rng.permutation(size), dtype=torch.long)
-            losses = [self._gradient_step(perm[s : s + ic["batch_size"]])
-                      for s in range(0, size, ic["batch_size"])]
-            loss = float(torch.stack(losses).mean())
-            self.log.write(self._stats_row("il_train", total, {}, loss, 0.0, 0.0,
-                                           time.perf_counter() - t0))
-            display.update("imitation epochs", 1, loss=loss)
-        self.phase = "rl"
-        self.optimizer = self._optimizer("rl")
-        self.target.load_state_dict(self.model.state_dict())
+            faults.reached("demo_round")
 
     def _rl_round(self) -> tuple[dict, float, float, float, float]:
         rc, tc = self.cfg["rl"], self.cfg["train"]
@@ -277,18 +385,32 @@ class Trainer:
         t0 = time.perf_counter()
         rnd = rollout.run_round(env, seeds, act_step, self.max_steps)
         t_roll = time.perf_counter() - t0
+        faults.reached("rl_rollout")
         self.model.train()
-        tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step,
+        # CrowdNav's explorer stores only episodes that ended in success or collision.
+        keep = None if rc["replay_timeouts"] else rnd.events != rollout.TIMEOUT
+        tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step, keep,
                                  bootstrap_on_timeout=tc["bootstrap_on_timeout"])
         self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts)
         loss = float("nan")
         t0 = time.perf_counter()
-        if len(self.memory):
-            steps = rc["updates_per_episode"] * n
-            losses = [self._gradient_step(self.memory.sample(rc["batch_size"], self.rng))
-                      for _ in range(steps)]
-            if losses:
-                loss = float(torch.stack(losses).mean())
+        steps = rc["updates_per_episode"] * n
+        if len(self.memory) and steps:
+            if self.fast:
+                batches = self.memory.sample_many(steps, rc["batch_size"], self.rng)
+                targets = self._round_targets(batches)
+                losses = []
+                with self._step_threads():
+                    for b, t in zip(batches, targets, strict=True):
+                        losses.append(self._gradient_step(b, t))
+                        faults.reached("rl_step")
+            else:
+                losses = []
+                for _ in range(steps):
+                    losses.append(self._gradient_step(self.memory.sample(rc["batch_size"],
+                                                                         self.rng)))
+                    faults.reached("rl_step")
+            loss = float(torch.stack(losses).mean())
         t_learn = time.perf_counter() - t0
         before = self.rl_episodes
         self.rl_episodes += n
@@ -318,6 +440,8 @@ class Trainer:
         show = tc["progress"] if progress is None else progress
         try:
             with Display(show) as display:
+                for message in self.warnings:
+                    display.log(f"warning: {message}")
                 if self.phase == "il":
                     self.imitation(display)
                     self.checkpoint()
@@ -341,6 +465,7 @@ class Trainer:
                     stop = tc["stop_after_rounds"] and self.rounds >= tc["stop_after_rounds"]
                     if stop or self.rounds % tc["checkpoint_every_rounds"] == 0:
                         self.checkpoint()
+                    faults.reached("rl_round")
                     if self.callback is not None:
                         self.callback(self)
                     if stop and self.rl_episodes < rc["episodes"]:
@@ -351,6 +476,8 @@ class Trainer:
                 return "done"
         finally:
             self.log.close()
+            if self.grad is not None:
+                self.grad.close()
 
 
 def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any]) -> dict:

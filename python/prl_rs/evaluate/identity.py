@@ -1,0 +1,111 @@
+"""What an evaluated agent is, so that unlike runs are never pooled.
+
+Every metrics.json records its agent's identity at the top level (the keys of
+``IDENTITY_KEYS``): the method and its policy id, the lookahead predictor,
+the observability it was trained under, the demonstrator's velocity source,
+the training seed, the training scenario and crowd size, and the git commit
+of the code that trained it. Two evaluations may be averaged only when their
+identities differ in ``train_seed`` alone (and they were evaluated on the same
+cases under the same env settings).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from prl_rs.evaluate.config import METHOD_NAMES
+
+IDENTITY_KEYS = ("method", "policy", "predictor", "observability", "il_source", "train_seed",
+                 "scenario", "num_humans", "git_commit")
+# The trainer's default where a run's config.toml predates the key.
+_TRAIN_DEFAULTS = {"predictor": "constant_velocity"}
+
+PREDICTOR_LABELS = {"static": "static", "constant_velocity": "const. vel.", "oracle": "oracle"}
+
+
+def run_identity(run_dir: Path, run_cfg: Mapping[str, Any], policy: str | None) -> dict[str, Any]:
+    """Identity of a training run from its config.toml and run_info.json."""
+    from prl_rs.train.identity import read_run_info
+
+    env = run_cfg.get("env", {})
+    rl = run_cfg.get("rl", {})
+    il = run_cfg.get("il", {})
+    train = run_cfg.get("train", {})
+    info = read_run_info(run_dir)
+    return {
+        "method": METHOD_NAMES.get(policy or "", policy),
+        "policy": policy,
+        "predictor": rl.get("predictor", _TRAIN_DEFAULTS["predictor"]),
+        "observability": env.get("observability", "partial"),
+        "il_source": il.get("source", "unknown"),
+        "train_seed": train.get("seed"),
+        "scenario": env.get("scenario"),
+        "num_humans": env.get("num_humans"),
+        "git_commit": info.get("git_commit", "unknown"),
+    }
+
+
+def baseline_identity(policy: str, env_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """A non-learned robot: nothing trained, so only the setting it ran in."""
+    return {
+        "method": METHOD_NAMES.get(policy, policy),
+        "policy": policy,
+        "predictor": None,
+        "observability": env_cfg.get("observability"),
+        "il_source": None,
+        "train_seed": None,
+        "scenario": env_cfg.get("scenario"),
+        "num_humans": env_cfg.get("num_humans"),
+        "git_commit": None,
+    }
+
+
+def identity_of(result: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The identity a metrics.json records, or None for files written before it did."""
+    if not all(k in result for k in IDENTITY_KEYS):
+        return None
+    return {k: result[k] for k in IDENTITY_KEYS}
+
+
+def pool_key(identity: Mapping[str, Any]) -> tuple:
+    """Everything but the training seed."""
+    return tuple((k, identity[k]) for k in IDENTITY_KEYS if k != "train_seed")
+
+
+def label(identity: Mapping[str, Any]) -> str:
+    """Table name: the method, then what sets it apart (predictor, full observability,
+    oracle demonstrations); anything that used hidden state says (oracle)."""
+    name = str(identity["method"])
+    if identity.get("predictor") is None:  # a baseline
+        return name
+    tags = [PREDICTOR_LABELS.get(identity["predictor"], str(identity["predictor"]))]
+    if identity.get("observability") == "full":
+        tags.append("full obs.")
+    if identity.get("il_source") == "oracle" and identity.get("observability") == "partial":
+        tags.append("oracle demos")
+    return f"{name} ({', '.join(tags)})"
+
+
+def uses_hidden_state(identity: Mapping[str, Any]) -> bool:
+    """Partial observability, but the learner's lookahead or demonstrator saw hidden state."""
+    return identity.get("observability") == "partial" and (
+        identity.get("predictor") == "oracle" or identity.get("il_source") == "oracle")
+
+
+def check_poolable(identities: list[Mapping[str, Any]], sources: list[str]) -> None:
+    """ValueError unless all identities differ in train_seed alone (and no seed twice)."""
+    first = pool_key(identities[0])
+    for ident, src in zip(identities[1:], sources[1:], strict=True):
+        key = pool_key(ident)
+        if key != first:
+            diff = [k for (k, a), (_, b) in zip(first, key, strict=True) if a != b]
+            raise ValueError(
+                f"{src} differs from {sources[0]} in {', '.join(diff)}: runs are averaged only "
+                "when they differ in their training seed alone (evaluate them separately and "
+                "use --compare)")
+    seeds = [i["train_seed"] for i in identities]
+    if len(identities) > 1 and len(set(seeds)) != len(seeds):
+        raise ValueError(f"runs {sources} share a training seed: averaging them would count "
+                         "one setting twice")
