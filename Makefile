@@ -18,7 +18,7 @@ STAMP    := $(VENV)/.prl_rs-deps
 UV       := $(shell command -v uv 2>/dev/null || echo "$(PYTHON) -m uv")
 EXTRAS   := --extra train --extra dev --extra sweep
 
-.PHONY: venv develop check-env test test-rust test-python train-eval demo bench lint wheel clean
+.PHONY: venv develop check-env test test-rust test-python train-eval demo bench lint wheel wheel-check clean
 
 # Dependencies are (re)installed only when pyproject.toml changes.
 $(STAMP): pyproject.toml
@@ -30,15 +30,22 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # Build the Rust extension into this clone's venv (release: the simulator is the hot loop).
+# The build is abi3 (_crowdsim.abi3.so); an older per-interpreter build left beside it
+# (_crowdsim.cpython-*.so) would shadow it, since CPython prefers that name, so it goes.
 develop: venv
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release -q
+	rm -f python/prl_rs/_crowdsim.cpython-*.so
 	@$(MAKE) -s check-env
 
-# The venv must import this clone's package, not another checkout's.
+# The venv must import this clone's package, not another checkout's, and the extension
+# must be the only build of it there.
 check-env:
 	@$(PY) -c "import pathlib, sys, prl_rs; here = pathlib.Path('python').resolve(); \
 	pkg = pathlib.Path(prl_rs.__file__).resolve(); \
 	sys.exit(0 if here in pkg.parents else f'$(PY) imports prl_rs from {pkg}, not from {here}')"
+	@$(PY) -c "import pathlib, sys, prl_rs._crowdsim as c; so = pathlib.Path(c.__file__); \
+	builds = sorted(p.name for p in so.parent.glob('_crowdsim.*.so')); \
+	sys.exit(0 if len(builds) == 1 else f'{so.parent} holds several builds {builds} and Python loads {so.name}: delete the stale one')"
 
 test-rust:
 	cargo test
@@ -64,6 +71,32 @@ lint:
 	cargo fmt --all -- --check
 	cargo clippy -p crowdsim --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests benchmarks
+
+# One abi3 wheel (CPython >= 3.11, any later version too) into $(DIST)/.
+DIST          ?= dist
+WHEEL_PYTHONS ?= $(PYTHON)
+wheel: venv
+	$(VENV)/bin/maturin build --release -o $(DIST)
+
+# The wheel works outside this clone: build it afresh, install it with uv into a clean
+# venv per interpreter in WHEEL_PYTHONS (runtime dependencies only, no torch, no source
+# tree) and run a 20-case ORCA evaluation there. WHEEL_PYTHONS="3.11 3.13" (uv finds or
+# downloads each) checks that one wheel serves several versions.
+wheel-check: venv
+	@set -e; tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; \
+	$(VENV)/bin/maturin build --release -o "$$tmp/dist"; \
+	for py in $(WHEEL_PYTHONS); do \
+	  rm -rf "$$tmp/venv" "$$tmp/eval"; \
+	  $(UV) venv -q --python "$$py" "$$tmp/venv"; \
+	  $(UV) pip install -q --python "$$tmp/venv/bin/python" "$$tmp"/dist/*.whl; \
+	  cd "$$tmp"; \
+	  venv/bin/python -m prl_rs.evaluate --policy orca --cases 20 --out eval > /dev/null; \
+	  venv/bin/python -c "import csv, sys, prl_rs._crowdsim as c; \
+	    assert c.__file__.startswith('$$tmp/venv/') and c.__file__.endswith('.abi3.so'), c.__file__; \
+	    n = len(list(csv.DictReader(open('eval/episodes.csv')))); assert n == 20, n; \
+	    print(f'wheel-check: Python {sys.version.split()[0]}: {n} ORCA episodes from', c.__file__.rsplit('/', 1)[-1])"; \
+	  cd - > /dev/null; \
+	done
 
 clean:
 	cargo clean
