@@ -203,10 +203,12 @@ pub fn obstacle_lines(
     }
 }
 
-/// Unit vector of (-p.y, p.x).
+/// Unit vector of (-p.y, p.x). `hypot`, not `norm`: for an agent within
+/// ~1e-154 of a vertex the squares underflow to 0 and RVO2's division gives
+/// inf/NaN (found by tests/python/test_fuzz.py); p itself is never 0 here.
 #[inline]
 fn perp_unit(p: Vec2) -> Vec2 {
-    Vec2::new(-p.y, p.x) / p.norm()
+    Vec2::new(-p.y, p.x) / p.x.hypot(p.y)
 }
 
 /// The left and right leg directions of a vertex at relative position `p`
