@@ -42,7 +42,7 @@ impl BatchEnv {
             return Err(CrowdError::InvalidArgument {
                 what: "safety_space",
                 message: format!(
-                    "must be finite, >= 0 and at most {max:e} m (MAX_LENGTH), got {safety_space}"
+                    "must be finite, >= 0 and at most {max:e} m (MAX_LENGTH), got {safety_space:e}"
                 ),
             });
         }
