@@ -136,6 +136,12 @@ class BatchEnv:
         self, safety_space: float = 0.15, source: Literal["oracle", "finite_difference"] = "finite_difference"
     ) -> F64:
         """(N, 2) the ORCA demonstrator's continuous command for each env's robot."""
+    def oracle_set_human_hidden(
+        self, index: int, human: int, velocity: tuple[float, float], goal: tuple[float, float],
+        v_pref: float
+    ) -> None:
+        """Tests only: change a human's hidden velocity, goal and preferred speed (position,
+        orientation and radius kept) and rewrite the env's observation."""
 
 class PyRVOSimulator:
     """Drop-in for Python-RVO2's ``rvo2.PyRVOSimulator`` (see ``prl_rs.rvo2``).

@@ -53,18 +53,29 @@ def test_transform_rejects_wrong_columns():
 
 
 def test_partial_features_carry_no_velocity():
-    # Partial raw human states hold no velocity, and the robot's own velocity
-    # never leaks into the human part; changing the humans' (hidden) velocity
-    # means changing only the full-observation columns, which partial drops.
-    robot, full = raw_state(observability="full")
-    partial = torch.cat([full[..., :2], torch.zeros_like(full[..., :1]), full[..., 4:]], dim=-1)
-    f1 = transform(robot, partial, "partial")
-    full2 = full.clone()
-    full2[..., 2:4] += 3.0
-    partial2 = torch.cat([full2[..., :2], torch.zeros_like(full2[..., :1]), full2[..., 4:]], -1)
-    assert torch.equal(f1, transform(robot, partial2, "partial"))
-    # Full observability does see the change.
-    assert not torch.equal(transform(robot, full, "full"), transform(robot, full2, "full"))
+    # From the simulator's own observation: give every human another velocity, goal and
+    # preferred speed (keeping position, orientation and radius). The partial
+    # observation and its features must not move; the full ones must.
+    import numpy as np
+
+    from prl_rs import _crowdsim
+
+    for observability, should_change in (("partial", False), ("full", True)):
+        env = _crowdsim.BatchEnv({"observability": observability, "num_humans": 5}, 2, 1)
+        env.reset(np.array([7, 8], dtype=np.uint64))
+        for _ in range(3):  # humans under way, not at their initial rest
+            env.step_discrete(np.zeros(2, dtype=np.uint32))
+        before = (env.robot_obs().copy(), env.human_obs().copy())
+        rng = np.random.default_rng(0)
+        for i in range(2):
+            for h in range(5):
+                env.oracle_set_human_hidden(i, h, tuple(rng.uniform(-2, 2, 2)),
+                                            tuple(rng.uniform(-4, 4, 2)), float(rng.uniform(0.5, 2)))
+        after = (env.robot_obs(), env.human_obs())
+        f = [transform(torch.as_tensor(r), torch.as_tensor(h), observability)
+             for r, h in (before, after)]
+        assert torch.equal(f[0], f[1]) != should_change, observability
+        assert np.array_equal(before[1], after[1]) != should_change
 
 
 def net(policy):
@@ -90,16 +101,25 @@ def test_permutation_invariance(policy):
     assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
 
 
-def test_lstm_rl_sorts_by_distance():
-    # Sorting makes the input order irrelevant, but the values depend on the
-    # distance order (not a symmetric function of the humans).
+def test_lstm_rl_reads_the_farthest_human_first():
+    # The value is the MLP of [robot features, last LSTM state] over the pairs sorted by
+    # distance, farthest first (the nearest is read last): rebuild it by hand.
     model = net("lstm_rl")
     x = feats(batch=4)
+    dist = x[:, 0, :, 11]
+    order = torch.argsort(dist, dim=1, descending=True)
+    pairs = torch.stack([x[b, 0, order[b]] for b in range(4)])
+    assert (pairs[:, :-1, 11] >= pairs[:, 1:, 11]).all()
+    _, (h, _) = model.lstm(pairs)
+    want = model.mlp(torch.cat([pairs[:, 0, :6], h[-1]], dim=-1)).squeeze(-1)
+    assert torch.allclose(model(x), want, atol=1e-6)
+    # Any other order gives another value: the order is what the network reads.
+    _, (h_near, _) = model.lstm(pairs.flip(1))
+    other = model.mlp(torch.cat([pairs[:, 0, :6], h_near[-1]], dim=-1)).squeeze(-1)
+    assert not torch.allclose(other, want, atol=1e-4)
+    # The input order of the humans does not matter.
     perm = torch.tensor([3, 0, 4, 1, 2])
-    assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
-    moved = x.clone()
-    moved[:, :, 0, 11] = 100.0  # same features, but human 0 now read first
-    assert not torch.allclose(model(moved), model(x))
+    assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-6)
 
 
 def test_prl_candidates_match_full_forward():

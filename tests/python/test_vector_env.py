@@ -6,6 +6,7 @@ import ast
 
 import gymnasium
 import numpy as np
+import torch
 from gymnasium.vector import AutoresetMode
 
 import prl_rs  # noqa: F401
@@ -228,3 +229,56 @@ def test_stub_lists_every_binding(repo_root):
         and not isinstance(getattr(_crowdsim, n), type)
     }
     assert functions == stub["<module>"]
+
+
+def test_episode_start_follows_resets_and_autoreset():
+    venv = CrowdNavVectorEnv(num_envs=3, time_limit=1.0)
+    venv.reset(seed=10)
+    assert venv.episode_start.tolist() == [True, True, True]
+    ends = []
+    for _ in range(6):
+        _, _, terminated, truncated, _ = venv.step(np.zeros(3, dtype=np.int64))
+        assert np.array_equal(venv.episode_start, terminated | truncated)
+        ends.append(venv.episode_start.copy())
+    assert np.any(ends)  # a 1 s limit: every env restarts within a few steps
+    frozen = CrowdNavVectorEnv(num_envs=2, autoreset=False, time_limit=1.0)
+    frozen.reset(seed=0)
+    frozen.step(np.zeros(2, dtype=np.int64))
+    assert not frozen.episode_start.any()
+    frozen.reset(options={"reset_mask": np.array([False, True])})
+    assert frozen.episode_start.tolist() == [False, True]
+
+
+def test_agent_history_restarts_at_autoreset():
+    # A P-RL agent stepping the vector env must not carry the previous episode's frames
+    # into the next one: after an autoreset its whole history is the new first frame.
+    from prl_rs.policies.agent import ValueAgent
+    from prl_rs.policies.networks import make_network
+
+    venv = CrowdNavVectorEnv(num_envs=2, time_limit=1.0)
+    agent = ValueAgent(make_network("prl", {"history": 4}), {"observability": "partial"}, 0.9,
+                       "constant_velocity", "prl")
+    obs, _ = venv.reset(seed=3)
+    agent.reset(2)
+    restarted = 0
+    for _ in range(12):
+        actions = agent.act(venv, obs)
+        robot = torch.as_tensor(obs["robot"], dtype=torch.float32)
+        for i in np.flatnonzero(venv.episode_start):
+            assert torch.equal(agent.robot_hist[i], robot[i].expand(4, -1))
+            restarted += 1
+        obs, _, _, _, _ = venv.step(actions)
+    assert restarted > 2
+    # Without the signal the first frames of the new episode would follow the old ones.
+    agent.reset(2)
+    obs, _ = venv.reset(seed=3)
+    for _ in range(12):
+        actions = agent.act(venv, obs, episode_start=np.zeros(2, dtype=bool))
+        obs, _, terminated, truncated, _ = venv.step(actions)
+        if (terminated | truncated).any():
+            i = int(np.flatnonzero(terminated | truncated)[0])
+            agent.act(venv, obs, episode_start=np.zeros(2, dtype=bool))
+            assert not torch.equal(agent.robot_hist[i, 0], agent.robot_hist[i, -1])
+            break
+    else:
+        raise AssertionError("no episode ended")

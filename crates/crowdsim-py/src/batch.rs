@@ -8,8 +8,9 @@
 use crowdsim::batch::{BatchEnv, ROBOT_DIM};
 use crowdsim::lookahead::Predictor;
 use crowdsim::orca_robot::VelocitySource;
+use crowdsim::Vec2;
 use numpy::PyArrayDyn;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -451,6 +452,33 @@ impl PyBatchEnv {
         })?
         .map_err(|e| crowd_error(e, "safety_space"))?;
         owned_to_numpy(py, out, &[n, 2])
+    }
+
+    /// Tests only: give human `human` of env `index` another velocity, goal and
+    /// preferred speed (what partial observability hides), keeping its position,
+    /// orientation and radius, and rewrite that env's observation.
+    #[pyo3(signature = (index, human, velocity, goal, v_pref))]
+    fn oracle_set_human_hidden(
+        &mut self,
+        index: usize,
+        human: usize,
+        velocity: (f64, f64),
+        goal: (f64, f64),
+        v_pref: f64,
+    ) -> PyResult<()> {
+        self.check()?;
+        let mut state = *self
+            .env
+            .oracle_human_states(index)
+            .map_err(|e| crowd_error(e, "index"))?
+            .get(human)
+            .ok_or_else(|| PyIndexError::new_err(format!("human {human} out of range")))?;
+        state.velocity = Vec2::new(velocity.0, velocity.1);
+        state.goal = Vec2::new(goal.0, goal.1);
+        state.v_pref = v_pref;
+        self.env
+            .oracle_set_human_state(index, human, state)
+            .map_err(|e| crowd_error(e, "velocity"))
     }
 
     fn __repr__(&self) -> String {

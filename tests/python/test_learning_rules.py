@@ -1,0 +1,257 @@
+"""The learning rules the results rest on: which episodes reach the replay memory,
+the TD target, the target network's period, greedy and epsilon-greedy actions,
+the agreement of the states the agent scores with the states it learns from,
+the seed ranges, and the fast update path against the per-step one."""
+
+import numpy as np
+import pytest
+import torch
+
+from prl_rs.train import rollout
+from prl_rs.train.config import build_config
+from prl_rs.train.trainer import Trainer, make_env
+
+BASE = [
+    "train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
+    "env.num_humans=2", "validation.every_episodes=0",
+]
+
+
+def tiny(*sets):
+    cfg, _ = build_config("quick", BASE + list(sets))
+    return cfg
+
+
+class Constant(torch.nn.Module):
+    """A stand-in target network with a known value."""
+
+    def __init__(self, value):
+        super().__init__()
+        self.value = value
+
+    def forward(self, features):
+        return torch.full((features.shape[0],), self.value)
+
+
+def capture_rounds(monkeypatch):
+    rounds = []
+    real = rollout.run_round
+
+    def spy(*args, **kwargs):
+        rnd = real(*args, **kwargs)
+        rounds.append(rnd)
+        return rnd
+
+    monkeypatch.setattr(rollout, "run_round", spy)
+    return rounds
+
+
+# ---- which episodes are stored ---------------------------------------------------
+
+@pytest.mark.parametrize("replay_timeouts", [False, True])
+def test_rl_replay_stores_timeouts_only_when_asked(tmp_path, monkeypatch, replay_timeouts):
+    cfg = tiny("il.episodes=0", "rl.episodes=4", "train.parallel_envs=4",
+               "rl.updates_per_episode=0", f"rl.replay_timeouts={str(replay_timeouts).lower()}")
+    tr = Trainer("sarl", cfg, tmp_path)
+    f = tr.memory.states.shape[-1]
+    events = np.array([rollout.SUCCESS, rollout.TIMEOUT, rollout.COLLISION, rollout.TIMEOUT])
+    lengths = np.array([3, 5, 2, 5])
+    frames = torch.rand(6, 4, f)
+    frames[..., 8] = 1.0
+    rewards = np.zeros((5, 4))
+    rewards[2, 0], rewards[1, 2] = 1.0, -0.25
+
+    def fake_round(env, seeds, step, max_steps):  # one round with known endings
+        return rollout.Round(seeds=np.asarray(seeds), frames=frames, rewards=rewards,
+                             lengths=lengths, events=events, v_pref=np.ones(4))
+
+    monkeypatch.setattr(rollout, "run_round", fake_round)
+    assert tr.run() == "done"
+    kept = lengths.sum() if replay_timeouts else lengths[events != rollout.TIMEOUT].sum()
+    assert len(tr.memory) == kept
+    # The stored rewards are those of the kept episodes, in env order.
+    stored = tr.memory.rewards[: len(tr.memory)].tolist()
+    assert stored.count(1.0) == 1 and stored.count(-0.25) == 1
+
+
+def test_imitation_keeps_only_success_and_collision(tmp_path, monkeypatch):
+    cfg = tiny("env.time_limit=4.0", "il.episodes=24", "il.parallel_envs=24", "il.epochs=0",
+               "rl.episodes=0")
+    rounds = capture_rounds(monkeypatch)
+    tr = Trainer("sarl", cfg, tmp_path)
+    tr.run()
+    (rnd,) = rounds
+    ended = np.isin(rnd.events, (rollout.SUCCESS, rollout.COLLISION))
+    assert (~ended).any()
+    assert len(tr.memory) == rnd.lengths[ended].sum()
+
+
+def test_bootstrap_on_timeout_needs_timeouts_in_the_replay():
+    with pytest.raises(ValueError, match="rl.replay_timeouts"):
+        tiny("train.bootstrap_on_timeout=true")
+    tiny("train.bootstrap_on_timeout=true", "rl.replay_timeouts=true")
+
+
+# ---- the TD target -----------------------------------------------------------------
+
+def test_discount_is_gamma_to_the_dt_times_v_pref():
+    frames = torch.zeros(3, 2, 10)
+    rnd = rollout.Round(seeds=np.array([0, 1]), frames=frames,
+                        rewards=np.array([[0.0, 0.0], [1.0, -0.25]]),
+                        lengths=np.array([2, 2]),
+                        events=np.array([rollout.SUCCESS, rollout.COLLISION]),
+                        v_pref=np.array([1.0, 0.5]))
+    tr = rollout.transitions(rnd, history=1, gamma=0.9, time_step=0.25)
+    assert np.allclose(tr.discounts.numpy(), [0.9 ** 0.25, 0.0, 0.9 ** 0.125, 0.0])
+    assert np.allclose(tr.values.numpy(), [0.9 ** 0.25, 1.0, -0.25 * 0.9 ** 0.125, -0.25])
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_td_target_is_reward_plus_discounted_target_value(tmp_path, fast):
+    tr = Trainer("sarl", tiny(f"train.fast_updates={str(fast).lower()}"), tmp_path)
+    f = tr.memory.states.shape[-1]
+    states = torch.rand(4, tr.history, f)
+    states[..., 7:9] = torch.tensor([0.3, 1.0])  # radius, v_pref
+    tr.memory.push(states[:3], states[:3, -1], torch.tensor([0.5, -0.25, 1.0]),
+                   torch.tensor([0.8, 0.8, 0.0]))  # the last one terminal
+    tr.memory.push(states[3:], states[3:, -1], torch.tensor([0.0]), torch.tensor([0.8]),
+                   torch.tensor([7.0]))  # an imitation entry: its fixed target
+    tr.target = Constant(2.0)
+    idx = torch.tensor([0, 1, 2, 3, 0])
+    want = torch.tensor([0.5 + 0.8 * 2.0, -0.25 + 0.8 * 2.0, 1.0, 7.0, 0.5 + 0.8 * 2.0])
+    got = tr._round_targets(idx[None])[0] if fast else tr._targets(idx)
+    assert torch.allclose(got, want)
+
+
+def test_target_network_follows_its_period(tmp_path):
+    cfg = tiny("il.episodes=8", "il.epochs=1", "rl.episodes=16", "train.parallel_envs=4",
+               "rl.updates_per_episode=2", "rl.target_update_episodes=8")
+    synced = []
+
+    def same(trainer):
+        a, b = trainer.model.state_dict(), trainer.target.state_dict()
+        synced.append(all(torch.equal(a[k], b[k]) for k in a))
+
+    Trainer("sarl", cfg, tmp_path, callback=same).run()
+    # Updated after the rounds that reach episodes 8 and 16 only.
+    assert synced == [False, True, False, True]
+
+
+# ---- actions ---------------------------------------------------------------------
+
+def test_greedy_action_is_the_argmax_and_epsilon_explores(tmp_path):
+    tr = Trainer("prl", tiny(), tmp_path)
+    env = make_env(tr.env_cfg, 64, 1)
+    env.reset(np.arange(100, 164, dtype=np.uint64))
+    agent = tr.agent
+    agent.reset(64)
+    greedy = agent.act(env, None)
+    agent.reset(64)
+    agent.observe(env.robot_obs(), env.human_obs())
+    q, _ = agent.q_values(env, np.arange(64))
+    assert np.array_equal(greedy, torch.argmax(q, dim=1).numpy())
+    # epsilon 0 with a generator is greedy; epsilon 1 is the generator's uniform draw.
+    agent.reset(64)
+    assert np.array_equal(agent.act(env, None, epsilon=0.0, rng=np.random.default_rng(1)),
+                          greedy)
+    agent.reset(64)
+    explored = agent.act(env, None, epsilon=1.0, rng=np.random.default_rng(1))
+    rng = np.random.default_rng(1)
+    rng.random(64)
+    assert np.array_equal(explored, rng.integers(0, env.num_actions, size=64))
+    assert (explored != greedy).mean() > 0.5
+    # Per-env epsilon: only the envs with epsilon 1 explore.
+    agent.reset(64)
+    eps = np.where(np.arange(64) % 2 == 0, 1.0, 0.0)
+    mixed = agent.act(env, None, epsilon=eps, rng=np.random.default_rng(1))
+    assert np.array_equal(mixed[1::2], greedy[1::2])
+    assert np.array_equal(mixed[::2], explored[::2])
+
+
+def test_agent_scores_the_states_it_learns_from(tmp_path, monkeypatch):
+    # With the oracle predictor the candidate of the chosen action is the true next
+    # frame, so the state the agent scored for it (its k - 1 newest frames + that
+    # frame) must be the next state the replay stores for the transition.
+    cfg = tiny("rl.predictor=oracle", "il.episodes=0", "rl.episodes=2", "train.parallel_envs=2",
+               "rl.updates_per_episode=0", "rl.epsilon_start=0.0", "rl.epsilon_end=0.0",
+               "env.time_limit=6.0", "rl.replay_timeouts=true")
+    tr = Trainer("prl", cfg, tmp_path)
+    scored = {0: [], 1: []}  # per env: the features of the chosen candidate's state
+    net = tr.model
+    real = net.value_candidates
+    calls = []
+
+    def spy(hist, cand):
+        calls.append((hist.clone(), cand.clone()))
+        return real(hist, cand)
+
+    monkeypatch.setattr(net, "value_candidates", spy)
+    real_act = tr.agent.act
+
+    def act(env, obs=None, **kw):
+        active = np.flatnonzero(np.asarray(env.active()))
+        actions = real_act(env, obs, **kw)
+        hist, cand = calls[-1]
+        for row, i in enumerate(active):
+            chosen = torch.cat([hist[row], cand[row, actions[i]][None]])
+            scored[int(i)].append(chosen)
+        return actions
+
+    monkeypatch.setattr(tr.agent, "act", act)
+    rounds = capture_rounds(monkeypatch)
+    tr.run()
+    (rnd,) = rounds
+    stored = tr.memory.next_state_features(torch.arange(len(tr.memory)))
+    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
+    assert stored.shape == expected.shape
+    assert torch.allclose(stored, expected, atol=1e-5)
+
+
+# ---- seeds -----------------------------------------------------------------------
+
+@pytest.mark.parametrize(("sets", "message"), [
+    (["train.train_seed_start=900"], r"train\.train_seed_start \+ il\.episodes covers"),
+    (["train.train_seed_start=800", "il.episodes=100"],
+     r"train\.train_seed_start \+ il\.episodes \+ rl\.episodes covers"),
+    (["validation.every_episodes=64", "validation.seed_start=1450"],
+     r"validation\.seed_start \+ validation\.episodes covers"),
+    (["validation.every_episodes=64", "validation.seed_start=2300"],
+     "overlap the training seeds"),
+])
+def test_seed_ranges_never_touch_the_test_cases(sets, message):
+    with pytest.raises(ValueError, match=message):
+        tiny(*sets)
+
+
+def test_shipped_configs_keep_clear_of_the_test_cases():
+    for name in ("paper", "quick"):
+        build_config(name)
+
+
+# ---- the fast path computes the per-step path's function ---------------------------------
+
+@pytest.mark.parametrize("policy", ["cadrl", "lstm_rl", "sarl", "prl"])
+def test_fast_and_per_step_updates_agree(tmp_path, policy):
+    trainers = {fast: Trainer(policy, tiny(f"train.fast_updates={str(fast).lower()}"),
+                              tmp_path / str(fast)) for fast in (True, False)}
+    env = make_env(trainers[True].env_cfg, 8, 1)
+    rng = np.random.default_rng(0)
+
+    def step(robot, humans):
+        env.step_discrete(rng.integers(0, env.num_actions, size=8))
+
+    rnd = rollout.run_round(env, np.arange(3000, 3008), step, 200)
+    t = rollout.transitions(rnd, trainers[True].history, 0.9, 0.25)
+    for tr in trainers.values():
+        tr.memory.push(t.states, t.next_frames, t.rewards, t.discounts)
+        tr.phase = "rl"
+        tr.optimizer = tr._optimizer("rl")
+    idx = torch.as_tensor(np.random.default_rng(1).integers(0, len(t.rewards), size=100))
+    fast, slow = trainers[True], trainers[False]
+    assert torch.allclose(fast._round_targets(idx[None])[0], slow._targets(idx), atol=1e-5)
+    assert torch.allclose(fast.memory.state_features(idx), slow.features(slow.memory.states[idx]),
+                          atol=1e-6)
+    losses = [fast._gradient_step(idx), slow._gradient_step(idx)]
+    assert torch.allclose(losses[0], losses[1], rtol=1e-4)
+    for a, b in zip(fast.model.parameters(), slow.model.parameters(), strict=True):
+        assert torch.allclose(a, b, atol=1e-6)
