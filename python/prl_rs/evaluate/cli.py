@@ -56,6 +56,18 @@ def build_parser() -> argparse.ArgumentParser:
         "from DIR/config.toml); repeat to aggregate runs (mean ± std)",
     )
     what.add_argument(
+        "--model",
+        default=None,
+        metavar="NAME",
+        help="a trained model shipped with the package (prl, prl-static, sarl, "
+        "sarl-static; see --list-models), evaluated like a --run",
+    )
+    what.add_argument(
+        "--list-models",
+        action="store_true",
+        help="list the shipped models with the test figures they were shipped with",
+    )
+    what.add_argument(
         "--policy", choices=sorted(BASELINES), help="non-learned baseline robot instead of a run"
     )
     what.add_argument(
@@ -306,6 +318,8 @@ def _config_for(src: _Source, args) -> dict[str, Any]:
 
 
 def _default_out(args, sources: list[_Source]) -> Path:
+    if args.model:  # never inside the installed package
+        return Path("runs") / f"eval-model-{args.model}"
     if args.run:
         if len(args.run) == 1:
             return Path(args.run[0]) / "eval"
@@ -435,10 +449,45 @@ def cmd_evaluate(args, console: Console) -> int:
     return 0
 
 
+def cmd_list_models(console: Console) -> int:
+    from rich.table import Table
+
+    from prl_rs.evaluate import models
+
+    shipped = models.list_models()
+    if not shipped:
+        console.print("no shipped models are installed")
+        return 0
+    table = Table(title="shipped models (python -m prl_rs.evaluate --model NAME)")
+    for col in ("name", "method", "training seed", "success", "collision", "nav time (s)",
+                "commit"):
+        table.add_column(col)
+    for name, path in shipped.items():
+        info = models.shipped_metrics(path)
+        ident, test = info.get("identity", {}), info.get("test", {})
+
+        def num(key, test=test):
+            return "-" if test.get(key) is None else f"{test[key]:.3f}"
+
+        table.add_row(name, str(ident.get("label", "?")), str(ident.get("train_seed", "?")),
+                      num("success_rate"), num("collision_rate"), num("nav_time_mean"),
+                      str(ident.get("git_commit", "?"))[:12])
+    console.print(table)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     console = Console()
     try:
+        if args.list_models:
+            return cmd_list_models(console)
+        if args.model:
+            if args.run or args.policy:
+                raise ValueError("give one of --model, --run, --policy")
+            from prl_rs.evaluate.models import model_dir
+
+            args.run = [model_dir(args.model)]
         if args.compare:
             if args.run or args.policy:
                 raise ValueError("--compare takes eval/run dirs only; drop --run/--policy")

@@ -1,0 +1,70 @@
+"""Shipped trained models: ``python -m prl_rs.evaluate --model NAME`` and ``--list-models``.
+
+Each model is a run directory inside the package (``prl_rs/models/<name>/``)
+cut to what evaluation needs: ``model.pt``, ``config.toml`` (the run's
+resolved config), ``run_info.json`` (the commit that trained it) and
+``shipped_metrics.json`` (its 500-case test figures when it was shipped,
+written by ``python -m prl_rs.evaluate --ship RUN --as NAME``). Models are
+seed 0 of the Table 1 sweep (docs/RESULTS.md), not a picked best seed.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+SHIPPED_FILES = ("model.pt", "config.toml", "run_info.json")
+METRICS_FILE = "shipped_metrics.json"
+
+
+def models_root() -> Path:
+    return Path(str(resources.files("prl_rs") / "models"))
+
+
+def list_models() -> dict[str, Path]:
+    """Shipped model name -> its directory, sorted by name."""
+    root = models_root()
+    if not root.is_dir():
+        return {}
+    return {d.name: d for d in sorted(root.iterdir()) if (d / "model.pt").is_file()}
+
+
+def model_dir(name: str) -> Path:
+    models = list_models()
+    if name not in models:
+        known = ", ".join(models) or "none are installed"
+        raise ValueError(f"--model {name!r}: no such shipped model (shipped: {known}; "
+                         "python -m prl_rs.evaluate --list-models)")
+    return models[name]
+
+
+def shipped_metrics(path: Path) -> dict[str, Any]:
+    f = Path(path) / METRICS_FILE
+    return json.loads(f.read_text()) if f.is_file() else {}
+
+
+def ship(run_dir: Path, name: str, root: Path | None = None) -> Path:
+    """Copy a finished, evaluated run into the package as model ``name``."""
+    from prl_rs.evaluate.compare import find_metrics
+
+    run_dir = Path(run_dir)
+    result = json.loads(find_metrics(run_dir).read_text())
+    metrics = result["runs"][0]["metrics"]
+    if metrics.get("num_cases") != 500:
+        raise ValueError(f"{run_dir}: ship a run evaluated on the 500 test cases, got "
+                         f"{metrics.get('num_cases')}")
+    out = Path(root or models_root()) / name
+    out.mkdir(parents=True, exist_ok=True)
+    for f in SHIPPED_FILES:
+        shutil.copy2(run_dir / f, out / f)
+    keys = ("success_rate", "collision_rate", "timeout_rate", "nav_time_mean", "num_cases",
+            "success_ci95")
+    summary = {k: metrics.get(k) for k in keys}
+    identity = {k: result.get(k) for k in ("method", "policy", "predictor", "observability",
+                                           "il_source", "train_seed", "git_commit", "label")}
+    (out / METRICS_FILE).write_text(json.dumps({"identity": identity, "test": summary,
+                                                "source": str(run_dir)}, indent=2) + "\n")
+    return out
