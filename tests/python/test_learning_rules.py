@@ -87,7 +87,7 @@ def test_imitation_keeps_only_success_and_collision(tmp_path, monkeypatch):
 
 
 def test_bootstrap_on_timeout_needs_timeouts_in_the_replay():
-    with pytest.raises(ValueError, match="rl.replay_timeouts"):
+    with pytest.raises(ValueError, match=r"rl\.replay_timeouts"):
         tiny("train.bootstrap_on_timeout=true")
     tiny("train.bootstrap_on_timeout=true", "rl.replay_timeouts=true")
 
