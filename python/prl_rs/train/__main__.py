@@ -31,8 +31,9 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--policy", required=True, choices=POLICIES, help="value network to train")
     p.add_argument("--config", default="paper",
-                   help="'paper' (the paper's protocol, default), 'quick' (a smoke run of a "
-                   "minute or two) or the path of a TOML file")
+                   help="'paper' (the paper's protocol, default), 'crowdnav' (the paper's "
+                   "with CrowdNav's 100 gradient steps per RL episode), 'quick' (a smoke run "
+                   "of a minute or two) or the path of a TOML file")
     p.add_argument("--out", type=Path, default=None,
                    help="run directory (default runs/<policy>-<config>-seed<N>)")
     p.add_argument("--seed", type=int, default=None,

@@ -101,7 +101,7 @@ DEFAULTS: dict[str, Any] = {
 RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_every_rounds",
                "il.checkpoint_every_epochs"}
 
-SHIPPED = ("paper", "quick")
+SHIPPED = ("paper", "quick", "crowdnav")
 PREDICTORS = ("constant_velocity", "static", "oracle")
 
 
