@@ -1,0 +1,152 @@
+"""A sweep, top to bottom: claim the sweep dir, plan, run the trials, summarise.
+
+The sweep dir holds ``sweep.json`` (the trials and eval sets it was made
+for), ``trials/<id>/`` (a trainer run dir with ``eval-<set>/`` outputs, logs
+and the ``trial.json`` manifest) and the summary. Rerunning the same command
+continues: finished trials are skipped, unfinished ones resume.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shlex
+import signal
+import threading
+from pathlib import Path
+
+from rich.console import Console
+
+from prl_rs.sweep import spec as spec_mod
+from prl_rs.sweep import summary
+from prl_rs.sweep.backends import make_backend
+from prl_rs.sweep.display import Display
+from prl_rs.sweep.spec import Sweep
+from prl_rs.sweep.trial import Job, eval_command, is_done, train_command
+
+
+@contextlib.contextmanager
+def _claim(out: Path):
+    """One sweep per dir at a time (an OS lock: a killed sweep releases it)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        yield
+        return
+    with (out / ".lock").open("w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"{out} is in use by another running sweep") from None
+        yield
+
+
+def _record_or_check(sweep: Sweep, out: Path) -> None:
+    """A new sweep dir records its sweep; an existing one must have been made by
+    the same sweep (comments and layout of the file may change, trials may not)."""
+    path = out / summary.SPEC
+    new = json.loads(json.dumps(sweep.record()))
+    if path.exists():
+        diff = spec_mod.differences(json.loads(path.read_text()), new)
+        if diff:
+            raise ValueError(
+                f"{out} was made by a different sweep ({'; '.join(diff)}). A sweep dir "
+                "belongs to one sweep: restore the sweep file, or give a new --out"
+            )
+        return
+    tmp = out / f".{summary.SPEC}.tmp"
+    tmp.write_text(json.dumps(new, indent=2) + "\n")
+    os.replace(tmp, path)
+    (out / "sweep.toml").write_text(sweep.source)  # for reference
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM stops the sweep like Ctrl-C: running steps are stopped and stay resumable."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+def share_of(cpus: int, parallel: int, cpus_per_trial: int | None) -> int:
+    """Each trial's CPU share (its torch and simulator threads)."""
+    return cpus_per_trial or max(1, cpus // parallel)
+
+
+def plan(sweep: Sweep, out: Path, share: int, console: Console) -> None:
+    """--dry-run: each trial's commands, nothing run or written."""
+    for t in sweep.trials:
+        run_dir = out / "trials" / t.id
+        state = "done" if is_done(run_dir, sweep.evals) else "to run"
+        console.print(f"[bold]{t.id}[/] ({state})", highlight=False)
+        console.print("  " + shlex.join(train_command(t, run_dir, share, share)),
+                      highlight=False, soft_wrap=True)
+        for name, flags in sweep.evals.items():
+            console.print("  " + shlex.join(eval_command(run_dir, name, flags, share)),
+                          highlight=False, soft_wrap=True)
+
+
+def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int = 1,
+              cpus: int | None = None, cpus_per_trial: int | None = None,
+              address: str | None = None, live: bool = True,
+              console: Console | None = None) -> int:
+    """Run what is left of a sweep; 0 when every trial is done, 1 when some failed."""
+    console = console or Console()
+    out = Path(out).resolve()
+    if parallel < 1 or (cpus is not None and cpus < 1) or (cpus_per_trial or 1) < 1:
+        raise ValueError("--parallel, --cpus and --cpus-per-trial must be >= 1")
+    out.mkdir(parents=True, exist_ok=True)
+    with _claim(out):
+        # 1. The sweep dir belongs to this sweep.
+        _record_or_check(sweep, out)
+
+        # 2. Plan: trials marked done are not run again.
+        todo = [t for t in sweep.trials if not is_done(out / "trials" / t.id, sweep.evals)]
+        n_done = len(sweep.trials) - len(todo)
+
+        # 3. Run the rest, each with its CPU share.
+        results: dict[str, dict] = {}
+        with make_backend(backend, parallel, cpus, address) as runner:
+            share = share_of(runner.cpus, parallel, cpus_per_trial)
+            jobs = [Job(t, str(out / "trials" / t.id), share, sweep.evals) for t in todo]
+            console.print(f"sweep {sweep.name}: {len(sweep.trials)} trials, {n_done} already "
+                          f"done; {runner.name} backend, {parallel} at a time, "
+                          f"{share} CPU(s) each; {out}", highlight=False, soft_wrap=True)
+
+            def on_result(job: Job, m: dict) -> None:
+                results[job.trial.id] = m
+                display.result(job, m)
+
+            # (after the backend: ray.init installs its own SIGTERM handler)
+            with _sigterm_as_interrupt(), \
+                    Display(len(sweep.trials), n_done, console, live) as display:
+                runner.run(jobs, display.start, on_result, display.tick)
+
+        # 4. The summary of everything finished so far.
+        s = summary.build(out)
+        paths = summary.write(s, out)
+        summary.print_summary(s, console)
+        console.print("wrote " + ", ".join(str(p) for p in paths), highlight=False,
+                      soft_wrap=True)
+        failed = [tid for tid, m in results.items() if m.get("status") != "done"]
+        if failed:
+            console.print(f"[red]{len(failed)} trial(s) did not finish[/]: {', '.join(failed)} "
+                          "(logs in their trial dirs; rerun the same command to retry them)",
+                          soft_wrap=True)
+            return 1
+        return 0
+
+
+def default_out(sweep: Sweep) -> Path:
+    return Path("runs") / f"sweep-{sweep.name}"
+

@@ -1,0 +1,217 @@
+"""One trial: train (resumably), then evaluate on each eval set, as subprocesses.
+
+Both backends run :func:`run_trial` (the Ray one inside a task). The trial's
+``trial.json`` manifest, rewritten atomically after every step, says where
+it stands; ``status == "done"`` is the done-marker a rerun skips. A killed
+trial resumes: training with the trainer's own ``--resume`` from its last
+checkpoint, evaluation from the first eval set not marked done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from prl_rs.sweep.spec import Trial
+
+MANIFEST = "trial.json"
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+               "RAYON_NUM_THREADS")
+
+# Set to stop between steps (the local backend on Ctrl-C / SIGTERM); the live
+# subprocesses are in LIVE so that they can be terminated.
+STOP = threading.Event()
+LIVE: set[subprocess.Popen] = set()
+_LIVE_LOCK = threading.Lock()
+
+# Run a command so that it dies with the process that started it (Linux
+# PR_SET_PDEATHSIG, kept across exec): a SIGKILLed sweep must not leave a
+# trainer behind that a rerun would race on the same run dir.
+_GUARD = (
+    "import ctypes, os, signal, sys\n"
+    "ctypes.CDLL(None).prctl(1, signal.SIGTERM)\n"
+    "if os.getppid() != int(sys.argv[1]):\n"
+    "    sys.exit(143)\n"  # the parent died before prctl took effect
+    "os.execv(sys.argv[2], sys.argv[2:])\n"
+)
+
+
+@dataclass(frozen=True)
+class Job:
+    """What a backend runs: a trial, its run dir, its CPU share, the eval sets."""
+
+    trial: Trial
+    run_dir: str
+    threads: int
+    evals: dict[str, list[str]]
+
+
+def read_manifest(run_dir: Path) -> dict[str, Any] | None:
+    path = Path(run_dir) / MANIFEST
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None  # written atomically, so only a foreign file; start it over
+
+
+def write_manifest(run_dir: Path, m: dict[str, Any]) -> None:
+    m["updated"] = time.time()
+    path = Path(run_dir) / MANIFEST
+    tmp = path.with_name(f".{MANIFEST}.{os.getpid()}.{threading.get_ident()}.tmp")
+    tmp.write_text(json.dumps(m, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def is_done(run_dir: Path, evals: dict[str, list[str]]) -> bool:
+    m = read_manifest(run_dir)
+    return bool(m) and m.get("status") == "done" and all(
+        m.get("evals", {}).get(name, {}).get("done") for name in evals)
+
+
+def thread_env(n: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update({var: str(n) for var in THREAD_VARS})
+    env["PYTHONUNBUFFERED"] = "1"  # logs in order, up to the moment a trial is killed
+    return env
+
+
+def train_threads(run_dir: Path, share: int) -> tuple[int, int]:
+    """(torch, sim) threads: the share, or those a run to be resumed started with
+    (the trainer's --resume refuses a config that differs in them)."""
+    cfg_path = run_dir / "config.toml"
+    if (run_dir / "checkpoint.pt").exists() and cfg_path.exists():
+        with cfg_path.open("rb") as f:
+            train = tomllib.load(f).get("train", {})
+        return int(train.get("torch_threads", share)), int(train.get("sim_threads", share))
+    return share, share
+
+
+def train_command(trial: Trial, run_dir: Path, torch_threads: int, sim_threads: int) -> list[str]:
+    cmd = [sys.executable, "-m", "prl_rs.train", "--policy", trial.policy,
+           "--config", trial.config, "--seed", str(trial.seed), "--out", str(run_dir),
+           "--resume", "--no-progress"]
+    sets = [*trial.train_sets(), f"train.torch_threads={torch_threads}",
+            f"train.sim_threads={sim_threads}"]
+    for item in sets:
+        cmd += ["--set", item]
+    return cmd
+
+
+def eval_command(run_dir: Path, name: str, flags: list[str], threads: int) -> list[str]:
+    return [sys.executable, "-m", "prl_rs.evaluate", "--run", str(run_dir),
+            "--out", str(run_dir / f"eval-{name}"), "--threads", str(threads), *flags]
+
+
+def _guarded(cmd: list[str]) -> list[str]:
+    if not sys.platform.startswith("linux"):
+        return cmd
+    return [sys.executable, "-c", _GUARD, str(os.getpid()), *cmd]
+
+
+def _run(cmd: list[str], log_path: Path, threads: int, on_start) -> tuple[int, float]:
+    """Run one step with its output appended to log_path; (exit code, seconds)."""
+    t0 = time.time()
+    with log_path.open("ab") as log:
+        log.write(f"\n$ {shlex.join(cmd)}\n".encode())
+        log.flush()
+        proc = subprocess.Popen(_guarded(cmd), stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, env=thread_env(threads))
+        with _LIVE_LOCK:
+            LIVE.add(proc)
+        if STOP.is_set():  # stopped while it started: terminate_live may have missed it
+            proc.terminate()
+        try:
+            on_start(proc.pid)
+            rc = proc.wait()
+        finally:
+            with _LIVE_LOCK:
+                LIVE.discard(proc)
+    return rc, time.time() - t0
+
+
+def terminate_live(timeout: float = 10.0) -> None:
+    """SIGTERM every running step (they resume from their checkpoints), then SIGKILL."""
+    with _LIVE_LOCK:
+        procs = list(LIVE)
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    deadline = time.time() + timeout
+    for p in procs:
+        try:
+            p.wait(max(0.0, deadline - time.time()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def run_trial(job: Job) -> dict[str, Any]:
+    """Run what is left of a trial; returns its final manifest (status done,
+    failed or interrupted). Steps that fail do not raise: the manifest says why."""
+    trial, run_dir = job.trial, Path(job.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    m = read_manifest(run_dir) or {
+        "id": trial.id, "point": trial.record(), "train": {"done": False, "seconds": 0.0},
+        "evals": {}, "attempts": 0, "started": time.time(),
+    }
+    m.update(status="running", error=None, host=socket.gethostname(), threads=job.threads,
+             attempts=m["attempts"] + 1, attempt_started=time.time())
+
+    def step(stage: str, cmd: list[str], log_name: str, threads: int) -> tuple[bool, float]:
+        if STOP.is_set():
+            m.update(status="interrupted", stage=None, pid=None)
+            write_manifest(run_dir, m)
+            return False, 0.0
+
+        def started(pid: int) -> None:
+            m.update(stage=stage, pid=pid)
+            write_manifest(run_dir, m)
+
+        rc, seconds = _run(cmd, run_dir / log_name, threads, started)
+        m["pid"] = None
+        if rc != 0:
+            status = "interrupted" if STOP.is_set() else "failed"
+            m.update(status=status, error=f"{stage} exited with code {rc}; see "
+                     f"{run_dir / log_name}")
+            write_manifest(run_dir, m)
+        return rc == 0, seconds
+
+    # 1. Train (or continue training) unless the model is already there.
+    if not (m["train"]["done"] and (run_dir / "model.pt").is_file()):
+        torch_threads, sim_threads = train_threads(run_dir, job.threads)
+        ok, seconds = step("train", train_command(trial, run_dir, torch_threads, sim_threads),
+                           "train.log", torch_threads)
+        m["train"]["seconds"] += seconds
+        if not ok:
+            write_manifest(run_dir, m)
+            return m
+        m["train"].update(done=True, torch_threads=torch_threads, sim_threads=sim_threads)
+        write_manifest(run_dir, m)
+
+    # 2. Evaluate on every eval set not done yet.
+    for name, flags in job.evals.items():
+        if m["evals"].get(name, {}).get("done"):
+            continue
+        ok, seconds = step(f"eval {name}", eval_command(run_dir, name, flags, job.threads),
+                           f"eval-{name}.log", job.threads)
+        if not ok:
+            return m
+        m["evals"][name] = {"done": True, "seconds": seconds, "flags": flags}
+        write_manifest(run_dir, m)
+
+    # 3. The done-marker: only now will a rerun skip this trial.
+    m.update(status="done", stage=None, finished=time.time())
+    write_manifest(run_dir, m)
+    return m

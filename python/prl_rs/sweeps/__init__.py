@@ -1,0 +1,1 @@
+"""Shipped sweep files (package data): table1.toml."""

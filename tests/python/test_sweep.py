@@ -1,0 +1,346 @@
+"""python -m prl_rs.sweep: sweep files, both backends, resumption after a kill, the summary.
+
+The trials here are tiny (1 human, a few episodes, 4 test cases); most of
+their time is the start-up of the trainer and evaluator subprocesses.
+"""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+
+import pytest
+import torch
+
+from prl_rs.evaluate.config import parse_value
+from prl_rs.evaluate.metrics import wilson_interval
+from prl_rs.policies import POLICIES
+from prl_rs.sweep import backends, summary
+from prl_rs.sweep.cli import main
+from prl_rs.sweep.run import _record_or_check
+from prl_rs.sweep.spec import load, parse, toml_value, trainable_policies
+from prl_rs.sweep.trial import read_manifest, thread_env
+
+TINY = """
+name = "tiny"
+config = "quick"
+seeds = [0]
+
+[overrides]
+env = { num_humans = 1 }
+il = { episodes = 4, epochs = 1, parallel_envs = 4 }
+rl = { episodes = 16, updates_per_episode = 1 }
+train = { parallel_envs = 4, checkpoint_every_rounds = 1 }
+validation = { every_episodes = 0 }
+
+[[grid]]
+policies = ["prl", "cadrl"]
+predictors = ["static"]
+
+[eval]
+test = ["--cases", "4"]
+"""
+IDS = ["prl-static-partial-seed0", "cadrl-static-partial-seed0"]
+
+
+def write_sweep(tmp_path, text=TINY, name="tiny.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def wait_until(cond, timeout, what):
+    deadline = time.time() + timeout
+    while not cond():
+        if time.time() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.1)
+
+
+def alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ")[1][0] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
+
+
+def eval_metrics(sweep_dir, tid):
+    data = json.loads((sweep_dir / "trials" / tid / "eval-test" / "metrics.json").read_text())
+    return data["runs"][0]["metrics"]
+
+
+def summary_rows(sweep_dir):
+    """summary.json's rows without the git commits (others may commit meanwhile)."""
+    sets = json.loads((sweep_dir / "summary.json").read_text())["eval_sets"]
+    return {name: [{k: v for k, v in row.items() if k != "git_commits"} for row in es["rows"]]
+            for name, es in sets.items()}
+
+
+def weights(sweep_dir, tid):
+    return torch.load(sweep_dir / "trials" / tid / "model.pt", weights_only=False)["state_dict"]
+
+
+# ---- sweep files: checked before anything runs ---------------------------------------
+
+def test_help_explains_every_flag(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = capsys.readouterr().out
+    for flag in ("--out", "--backend", "--parallel", "--cpus", "--cpus-per-trial", "--address",
+                 "--no-progress", "--dry-run"):
+        assert flag in out
+
+
+def test_shipped_table1_sweep_has_the_seven_rows_on_three_seeds_and_4_eval_sets():
+    sweep = load("table1")
+    assert list(sweep.evals) == ["test", "square", "h10", "visible"]
+    seeds: dict[tuple, set] = {}
+    for t in sweep.trials:
+        seeds.setdefault(t.group, set()).add(t.seed)
+    table1 = {(p, pred, "partial", "") for p in ("prl", "sarl") for pred in
+              ("static", "constant_velocity")}
+    table1 |= {("lstm_rl", "static", "partial", ""), ("cadrl", "static", "partial", ""),
+               ("sarl", "static", "full", "")}
+    assert table1 <= set(seeds)  # (ablation rows may come on top)
+    assert all(seeds[row] == {0, 1, 2} for row in table1)
+    assert all(t.config == "paper" for t in sweep.trials)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
+    ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),
+    ("[[grid]]\npolicies = ['prl']\npredictor = ['static']\n", "unknown key.*'predictor'"),
+    ("[[grid]]\npolicies = ['prl']\noverrides = [{ 'rl.episodez' = 3 }]\n",
+     "unknown config key 'rl.episodez'"),
+    ("[[grid]]\npolicies = ['prl']\noverrides = [{ 'rl.predictor' = 'static' }]\n",
+     "'rl.predictor' cannot be overridden"),
+    ("[[grid]]\npolicies = ['prl']\noverrides = [{ 'env.num_humanz' = 3 }]\n", "num_humanz"),
+])
+def test_bad_sweep_file_names_the_key(tmp_path, edit, message):
+    with pytest.raises(ValueError, match=message):
+        load(write_sweep(tmp_path, edit + TINY if "grid" not in edit else TINY + edit))
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    ('["--num-humanz", "3"]', "unrecognized arguments: --num-humanz"),
+    ('["--out", "x"]', "--out is set by the sweep"),
+    ('"--robot-visible"', "must be a list of evaluator flags"),
+])
+def test_bad_eval_set_names_the_set(tmp_path, flags, message):
+    text = TINY.replace('test = ["--cases", "4"]', f"bad = {flags}")
+    with pytest.raises(ValueError, match=f"eval.bad.*{message}|{message}"):
+        load(write_sweep(tmp_path, text))
+
+
+def test_sweep_knows_every_trainable_policy():
+    assert set(trainable_policies()) == set(POLICIES)
+
+
+@pytest.mark.parametrize("value", [3, 0.5, True, "static", [64, 64], "a \"quoted\" = b"])
+def test_override_values_reach_the_trainer_unchanged(value):
+    assert parse_value(toml_value(value)) == value
+
+
+def test_grid_blocks_are_a_product_and_overrides_name_their_trials():
+    sweep = parse(tomllib.loads(TINY + """
+[[grid]]
+policies = ["sarl"]
+observability = ["partial", "full"]
+seeds = [1, 2]
+overrides = [{}, { rl = { lr = 0.01 } }]
+"""))
+    ids = [t.id for t in sweep.trials]
+    assert len(ids) == 2 + 2 * 2 * 2
+    assert "sarl-constant_velocity-full-rl.lr=0.01-seed2" in ids  # the config's predictor
+    labels = {t.label for t in sweep.trials}
+    assert labels == {"", "rl.lr=0.01"}
+
+
+def test_dry_run_splits_the_cpus_between_parallel_trials(tmp_path, capsys):
+    f = write_sweep(tmp_path)
+    assert main(["run", str(f), "--out", str(tmp_path / "s"), "--dry-run", "--cpus", "4",
+                 "--parallel", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "train.torch_threads=2" in out and "train.sim_threads=2" in out
+    assert "--threads 2" in out and not (tmp_path / "s").exists()
+    assert thread_env(2)["OMP_NUM_THREADS"] == "2" and thread_env(2)["MKL_NUM_THREADS"] == "2"
+
+
+def test_ray_backend_without_ray_says_how_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(ValueError, match=r'pip install "\.\[sweep\]"'):
+        backends.make_backend("ray", 1, 2, None)
+
+
+def test_changed_sweep_file_is_refused(tmp_path, capsys):
+    out = tmp_path / "s"
+    out.mkdir()
+    _record_or_check(load(write_sweep(tmp_path)), out)
+    _record_or_check(load(write_sweep(tmp_path, "# a comment\n" + TINY)), out)  # same trials
+    changed = write_sweep(tmp_path, TINY.replace("seeds = [0]", "seeds = [0, 1]"), "t2.toml")
+    assert main(["run", str(changed), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().out
+    assert "made by a different sweep" in err and "trials added" in err and "seed1" in err
+
+
+# ---- the summary, on a made-up sweep dir ----------------------------------------------
+
+SUMMARY_SWEEP = TINY.replace('policies = ["prl", "cadrl"]', 'policies = ["prl"]').replace(
+    "seeds = [0]", "seeds = [0, 1, 2]")
+
+
+def fake_trial(sweep_dir, tid, successes, n, nav, done=True, **meta):
+    """A finished trial: its manifest and an evaluator metrics.json."""
+    run = sweep_dir / "trials" / tid
+    (run / "eval-test").mkdir(parents=True)
+    (run / "trial.json").write_text(json.dumps(
+        {"status": "done" if done else "running", "evals": {"test": {"done": done}}}))
+    collisions = n - successes
+    metrics = {"num_cases": n, "success_count": successes, "success_rate": successes / n,
+               "collision_count": collisions, "collision_rate": collisions / n,
+               "timeout_count": 0, "timeout_rate": 0.0, "nav_time_mean": nav,
+               "nav_time_std": 1.0, "success_ci95": list(wilson_interval(successes, n))}
+    result = {"method": "P-RL", "env_config": {"observability": "partial", "num_humans": 1,
+                                              "scenario": "circle_crossing"},
+              "runs": [{"name": tid, "metrics": metrics}], **meta}
+    (run / "eval-test" / "metrics.json").write_text(json.dumps(result))
+
+
+@pytest.fixture
+def made_up_sweep(tmp_path):
+    out = tmp_path / "s"
+    out.mkdir()
+    _record_or_check(load(write_sweep(tmp_path, SUMMARY_SWEEP)), out)
+    return out
+
+
+def test_summary_pools_seeds_with_a_wilson_interval(made_up_sweep):
+    for seed, (k, nav) in enumerate([(90, 11.0), (80, 12.0), (85, 13.0)]):
+        fake_trial(made_up_sweep, f"prl-static-partial-seed{seed}", k, 100, nav,
+                   policy="prl", predictor="static", train_seed=seed)
+    assert main(["summary", str(made_up_sweep)]) == 0
+    s = json.loads((made_up_sweep / "summary.json").read_text())
+    (row,) = s["eval_sets"]["test"]["rows"]
+    assert row["seeds_done"] == 3 and [r["seed"] for r in row["per_seed"]] == [0, 1, 2]
+    assert row["mean"]["success_rate"]["mean"] == pytest.approx(0.85)
+    assert row["mean"]["success_rate"]["std"] == pytest.approx(0.05)  # sample std
+    assert row["mean"]["nav_time_mean"]["mean"] == pytest.approx(12.0)
+    assert row["pooled_success"]["ci95"] == pytest.approx(list(wilson_interval(255, 300)))
+    md = (made_up_sweep / "summary.md").read_text()
+    assert "| P-RL | static | partial | - | 3/3 | 0.850 ± 0.050 |" in md
+    csv_rows = (made_up_sweep / "summary.csv").read_text().splitlines()
+    assert len(csv_rows) == 1 + 1 + 3  # header, the pooled row, one per seed
+
+
+def test_summary_shows_unfinished_seeds_as_missing(made_up_sweep):
+    fake_trial(made_up_sweep, "prl-static-partial-seed0", 90, 100, 11.0)
+    fake_trial(made_up_sweep, "prl-static-partial-seed1", 10, 100, 11.0, done=False)
+    s = summary.build(made_up_sweep)
+    (row,) = s["eval_sets"]["test"]["rows"]
+    assert (row["seeds_done"], row["seeds_planned"]) == (1, 3)
+    assert s["trials"]["done"] == 1 and s["trials"]["running"] == 1
+
+
+@pytest.mark.parametrize(("meta", "message"), [
+    ({"predictor": "constant_velocity"}, "predictor = 'constant_velocity'"),
+    ({"train_seed": 7}, "train_seed = 7"),
+    ({"method": "SARL"}, "method = 'SARL'"),
+])
+def test_summary_refuses_to_pool_a_mismatched_run(made_up_sweep, meta, message):
+    fake_trial(made_up_sweep, "prl-static-partial-seed0", 90, 100, 11.0, **meta)
+    with pytest.raises(ValueError, match=message):
+        summary.build(made_up_sweep)
+
+
+def test_summary_refuses_seeds_tested_on_different_crowds(made_up_sweep):
+    fake_trial(made_up_sweep, "prl-static-partial-seed0", 90, 100, 11.0, num_humans=1)
+    fake_trial(made_up_sweep, "prl-static-partial-seed1", 90, 100, 11.0, num_humans=10)
+    with pytest.raises(ValueError, match="differs from the other seeds"):
+        summary.build(made_up_sweep)
+
+
+# ---- real trials ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted run of the tiny sweep: on Ray (its local mode) where it is
+    installed, else on the local backend. One CPU per trial, as in the kill test."""
+    tmp = tmp_path_factory.mktemp("reference")
+    f = write_sweep(tmp)
+    out = tmp / "sweep"
+    try:
+        import ray
+    except ImportError:
+        assert main(["run", str(f), "--out", str(out), "--cpus", "1", "--no-progress"]) == 0
+        return out, "local"
+    ray.init(num_cpus=2, include_dashboard=False)
+    try:
+        rc = main(["run", str(f), "--out", str(out), "--backend", "ray", "--parallel", "2",
+                   "--cpus-per-trial", "1", "--no-progress"])
+    finally:
+        ray.shutdown()
+    assert rc == 0
+    return out, "ray"
+
+
+def test_ray_backend_runs_the_sweep(reference):
+    out, backend = reference
+    if backend != "ray":
+        pytest.skip("ray is not installed (pip install '.[sweep]')")
+    for tid in IDS:
+        m = read_manifest(out / "trials" / tid)
+        assert m["status"] == "done" and m["threads"] == 1
+        with open(out / "trials" / tid / "config.toml", "rb") as f:
+            train = tomllib.load(f)["train"]
+        assert (train["torch_threads"], train["sim_threads"]) == (1, 1)
+    rows = json.loads((out / "summary.json").read_text())["eval_sets"]["test"]["rows"]
+    assert [r["method"] for r in rows] == ["P-RL", "CADRL"]
+    assert all(r["seeds_done"] == 1 and r["pooled_success"]["episodes"] == 4 for r in rows)
+    assert (out / "summary.md").is_file() and (out / "summary.csv").is_file()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path, reference):
+    ref, _ = reference
+    f = write_sweep(tmp_path)
+    out = tmp_path / "sweep"
+    first, second = out / "trials" / IDS[0], out / "trials" / IDS[1]
+    # A sweep dir as the tiny sweep leaves it when stopped right after its first
+    # trial (copied from the reference run, which saves a training here).
+    shutil.copytree(ref, out)
+    shutil.rmtree(second)
+    finished = (first / "trial.json").read_text(), (first / "model.pt").stat().st_mtime_ns
+    cmd = [sys.executable, "-m", "prl_rs.sweep", "run", str(f), "--out", str(out), "--cpus",
+           "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        # SIGKILL while the second trial trains (it has written a checkpoint).
+        wait_until(lambda: (second / "checkpoint.pt").exists() or proc.poll() is not None,
+                   600, "the second trial's first checkpoint")
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        trainer = read_manifest(second)["pid"]
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    wait_until(lambda: not alive(trainer), 30, "the orphaned trainer to die with the sweep")
+    assert read_manifest(second)["status"] == "running"
+    mid_training = not (second / "model.pt").exists()  # else it was killed while evaluating
+
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    assert ((first / "trial.json").read_text(), (first / "model.pt").stat().st_mtime_ns) == \
+        finished  # the finished trial was not run again
+    assert read_manifest(second)["attempts"] == 2 and read_manifest(second)["status"] == "done"
+    if mid_training:  # the trainer was run again, with --resume
+        assert (second / "train.log").read_text().count("-m prl_rs.train") == 2
+    # The same result as the uninterrupted sweep.
+    assert eval_metrics(out, IDS[1]) == eval_metrics(ref, IDS[1])
+    a, b = weights(out, IDS[1]), weights(ref, IDS[1])
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert summary_rows(out) == summary_rows(ref)
