@@ -344,3 +344,28 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path, referenc
     a, b = weights(out, IDS[1]), weights(ref, IDS[1])
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert summary_rows(out) == summary_rows(ref)
+
+
+def test_export_copies_finished_trials_without_checkpoints(tmp_path):
+    from prl_rs.sweep.export import export
+
+    sweep = tmp_path / "sweep"
+    for trial, status in (("a-seed0", "done"), ("b-seed0", "running")):
+        d = sweep / "trials" / trial
+        (d / "eval-test").mkdir(parents=True)
+        (d / "trial.json").write_text(json.dumps({"status": status}))
+        for name in ("config.toml", "log.csv", "checkpoint.pt", "model.pt"):
+            (d / name).write_text("x")
+        (d / "eval-test" / "metrics.json").write_text("{}")
+    (sweep / "sweep.json").write_text("{}")
+    (sweep / "summary.md").write_text("| table |")
+    assert export(sweep, tmp_path / "out") == ["a-seed0"]
+    out = tmp_path / "out"
+    assert (out / "summary.md").is_file() and (out / "sweep.json").is_file()
+    assert (out / "trials" / "a-seed0" / "eval-test" / "metrics.json").is_file()
+    assert (out / "trials" / "a-seed0" / "log.csv").is_file()
+    assert not (out / "trials" / "a-seed0" / "checkpoint.pt").exists()
+    assert not (out / "trials" / "a-seed0" / "model.pt").exists()
+    assert not (out / "trials" / "b-seed0").exists()
+    with pytest.raises(ValueError, match="not a sweep dir"):
+        export(tmp_path / "out" / "trials", tmp_path / "x")

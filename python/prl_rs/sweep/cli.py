@@ -30,7 +30,7 @@ def parser() -> argparse.ArgumentParser:
         description="Train and evaluate a grid of settings, resumably, on this machine or a "
         "Ray cluster, and summarise it as Table 1 (mean ± std over training seeds).",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,summary}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,summary,export}")
 
     r = sub.add_parser("run", help="run (or continue) a sweep",
                        description="Run what is left of a sweep, then write its summary.",
@@ -62,6 +62,13 @@ def parser() -> argparse.ArgumentParser:
                        description="Table 1 rows per eval set from a sweep dir (finished "
                        "trials only): summary.md, summary.csv, summary.json in the dir.")
     s.add_argument("dir", type=Path, help="sweep dir")
+
+    e = sub.add_parser("export", help="copy a sweep's results without its checkpoints",
+                       description="Copy sweep.toml, the summary and every finished trial's "
+                       "config, run_info, log.csv and eval metrics to DEST (no checkpoints, "
+                       "models or TensorBoard events): the part of a sweep to commit.")
+    e.add_argument("dir", type=Path, help="sweep dir")
+    e.add_argument("dest", type=Path, help="destination dir (e.g. results/sweep-table1)")
     return p
 
 
@@ -73,6 +80,12 @@ def main(argv: list[str] | None = None) -> int:
     from prl_rs.sweep.spec import load
 
     try:
+        if args.command == "export":
+            from prl_rs.sweep.export import export
+
+            done = export(args.dir, args.dest)
+            console.print(f"exported {len(done)} finished trials to {args.dest}")
+            return 0
         if args.command == "summary":
             s = summary.build(args.dir)
             paths = summary.write(s, args.dir)

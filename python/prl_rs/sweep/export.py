@@ -1,0 +1,53 @@
+"""``python -m prl_rs.sweep export SWEEP_DIR DEST``: what a sweep's results are, without
+its checkpoints, for committing or sharing.
+
+Copies the sweep's own files (sweep.toml, sweep.json, summary.*) and, for every
+finished trial, its config.toml, run_info.json, log.csv, trial.json and each
+eval set's metrics.json / metrics.csv / episodes.csv. Checkpoints, models,
+TensorBoard events and subprocess logs stay behind (a P-RL checkpoint holds
+the replay memory, about 60 MB).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+SWEEP_FILES = ("sweep.toml", "sweep.json", "summary.md", "summary.csv", "summary.json")
+TRIAL_FILES = ("config.toml", "run_info.json", "log.csv", "trial.json")
+EVAL_FILES = ("metrics.json", "metrics.csv", "episodes.csv")
+
+
+def finished(trial_dir: Path) -> bool:
+    manifest = trial_dir / "trial.json"
+    if not manifest.is_file():
+        return False
+    return json.loads(manifest.read_text()).get("status") == "done"
+
+
+def export(sweep_dir: Path, dest: Path) -> list[str]:
+    """Copy the light files; returns the ids of the finished trials exported."""
+    sweep_dir, dest = Path(sweep_dir), Path(dest)
+    if not (sweep_dir / "sweep.json").is_file():
+        raise ValueError(f"{sweep_dir} is not a sweep dir (no sweep.json)")
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in SWEEP_FILES:
+        if (sweep_dir / name).is_file():
+            shutil.copy2(sweep_dir / name, dest / name)
+    done = []
+    for trial in sorted((sweep_dir / "trials").iterdir()):
+        if not finished(trial):
+            continue
+        out = dest / "trials" / trial.name
+        out.mkdir(parents=True, exist_ok=True)
+        for name in TRIAL_FILES:
+            if (trial / name).is_file():
+                shutil.copy2(trial / name, out / name)
+        for ev in sorted(trial.glob("eval-*")):
+            (out / ev.name).mkdir(exist_ok=True)
+            for name in EVAL_FILES:
+                if (ev / name).is_file():
+                    shutil.copy2(ev / name, out / ev.name / name)
+        done.append(trial.name)
+    return done
