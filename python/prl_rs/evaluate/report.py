@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -112,7 +113,10 @@ def write_outputs(result: Mapping[str, Any], out_dir: Path) -> list[Path]:
     records = {run["name"]: run.pop("records", None) for run in result["runs"]}
     paths = [out_dir / "metrics.json", out_dir / "metrics.csv", out_dir / "episodes.csv"]
     try:
-        paths[0].write_text(json.dumps(_json_safe(result), indent=2) + "\n")
+        # Atomic: a sweep or a reader never sees half a metrics.json.
+        tmp = paths[0].with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(_json_safe(result), indent=2) + "\n")
+        os.replace(tmp, paths[0])
         scalar_cols = [
             "num_cases",
             *SCALAR_METRICS,
