@@ -531,15 +531,11 @@ def test_evaluator_set_values(items, scenario, num_humans, observability, kinema
 
 # ---- findings outside this files, pinned until fixed --------------------------------
 
-@pytest.mark.xfail(strict=True, reason="prl_rs.evaluate.config.parse_value: tomllib raises "
-                   "RecursionError on a value nested deeper than the recursion limit")
 def test_deeply_nested_set_value_is_a_value_error():
     with pytest.raises(ValueError):
         parse_sets(["obstacles=" + "[" * 2000 + "]" * 2000])
 
 
-@pytest.mark.xfail(strict=True, reason="prl_rs.train.trainer.resolve_env_config: json.dumps "
-                   "raises a TypeError that names no key for a TOML date")
 def test_trainer_date_value_names_the_key():
     cfg, _ = build_config("quick", ["env.time_step=1979-05-27"])
     with pytest.raises(TypeError, match="time_step"):

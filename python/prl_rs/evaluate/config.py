@@ -12,6 +12,7 @@ from typing import Any
 # Display names for Table 1 (trainer policy ids -> paper names).
 METHOD_NAMES = {
     "prl": "P-RL",
+    "belief": "Belief-RL",  # ours, beyond the paper (docs/design.md, "A per-human belief")
     "sarl": "SARL",
     "lstm_rl": "LSTM-RL",
     "cadrl": "CADRL",
@@ -27,6 +28,8 @@ def parse_value(text: str) -> Any:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise ValueError(f"--set value nested too deeply: {text[:40]}...") from None
 
 
 def parse_sets(items: Sequence[str]) -> dict[str, Any]:

@@ -65,6 +65,12 @@ def resolve_env_config(env_cfg: dict[str, Any]) -> dict[str, Any]:
     """The full simulator config (Rust fills defaults and validates, naming a bad field)."""
     from prl_rs import _crowdsim
 
+    for key, value in env_cfg.items():
+        try:
+            json.dumps(value)
+        except (TypeError, ValueError):  # e.g. a TOML date: no simulator field takes one
+            raise TypeError(f"env.{key} must be a number, string, boolean or array, "
+                            f"got {type(value).__name__} {value!r}") from None
     full = json.loads(_crowdsim.normalize_config(json.dumps(env_cfg)))
     if full["num_humans"] < 1:
         raise ValueError("env.num_humans must be >= 1 for the learned policies")
