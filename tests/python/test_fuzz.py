@@ -469,15 +469,15 @@ from prl_rs.train.config import DEFAULTS as TRAIN_DEFAULTS  # noqa: E402
 from prl_rs.train.config import build_config  # noqa: E402
 from prl_rs.train.trainer import resolve_env_config as train_resolve  # noqa: E402
 
-# TOML-ish value texts. Kept out (findings reported in docs/benchmarks.md, outside this
-# issue's files): TOML dates (the trainer's json.dumps raises a TypeError that names no key)
-# and nesting deeper than Python's recursion limit (tomllib raises RecursionError).
+# TOML-ish value texts, TOML dates and over-deep nesting included (both were findings, now
+# fixed in the trainer/evaluator config code; pinned below too).
 VALUE_TEXT = st.one_of(
     NUMBERS.map(lambda v: repr(v) if not isinstance(v, float) or math.isfinite(v) else
                 {math.inf: "inf", -math.inf: "-inf"}.get(v, "nan")),
     st.sampled_from(["true", "false", "inf", "-inf", "nan", "1e400", "[1, 2]", "[]", "[[0, 0], [1, 0]]",
                      '"circle_crossing"', "unicycle", "full", "{a = 1}", "[1, 'x']", "0x10",
-                     "1_000", '""', "[[[1]]]", "9" * 40, "-0", "+5"]),
+                     "1_000", '""', "[[[1]]]", "9" * 40, "-0", "+5", "1979-05-27",
+                     "07:32:00", "1979-05-27T07:32:00Z", "[" * 2000 + "]" * 2000]),
     st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12)
       .filter(lambda t: not any(c.isdigit() for c in t[:1]) or "-" not in t),
 )
@@ -529,7 +529,7 @@ def test_evaluator_set_values(items, scenario, num_humans, observability, kinema
     parse_sets([i for i in items if "=" in i and i.split("=", 1)[0].strip()])
 
 
-# ---- findings outside this files, pinned until fixed --------------------------------
+# ---- findings: pinned (outside this files: strict xfails until fixed) ----------------
 
 def test_deeply_nested_set_value_is_a_value_error():
     with pytest.raises(ValueError):
