@@ -59,8 +59,11 @@ train-eval: develop
 	$(PY) -m prl_rs.train --policy $(POLICY) --config $(CONFIG) --seed $(SEED) --out $(RUN) --resume
 	$(PY) -m prl_rs.evaluate --run $(RUN)
 
+# The shipped P-RL (seed 0 of the Table 1 sweep) on the 500 test cases, and one episode as a GIF.
+DEMO_MODEL ?= prl-static
 demo: develop
-	$(PY) -m prl_rs.evaluate --policy orca --cases 100
+	$(PY) -m prl_rs.evaluate --model $(DEMO_MODEL) --out runs/demo-$(DEMO_MODEL)
+	$(PY) -m prl_rs.evaluate --model $(DEMO_MODEL) --render 1 --out runs/demo-$(DEMO_MODEL)/case0001.gif
 
 bench: develop
 	cargo bench -p crowdsim -- --warm-up-time 1 --measurement-time 3

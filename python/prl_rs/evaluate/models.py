@@ -46,12 +46,14 @@ def shipped_metrics(path: Path) -> dict[str, Any]:
     return json.loads(f.read_text()) if f.is_file() else {}
 
 
-def ship(run_dir: Path, name: str, root: Path | None = None) -> Path:
-    """Copy a finished, evaluated run into the package as model ``name``."""
+def ship(run_dir: Path, name: str, metrics: Path | None = None, root: Path | None = None) -> Path:
+    """Copy a finished run into the package as model ``name``, with the test-set
+    figures of ``metrics`` (an eval dir; default the run's eval/, e.g. a sweep
+    trial's eval-test/)."""
     from prl_rs.evaluate.compare import find_metrics
 
     run_dir = Path(run_dir)
-    result = json.loads(find_metrics(run_dir).read_text())
+    result = json.loads(find_metrics(Path(metrics) if metrics else run_dir).read_text())
     metrics = result["runs"][0]["metrics"]
     if metrics.get("num_cases") != 500:
         raise ValueError(f"{run_dir}: ship a run evaluated on the 500 test cases, got "
@@ -66,5 +68,5 @@ def ship(run_dir: Path, name: str, root: Path | None = None) -> Path:
     identity = {k: result.get(k) for k in ("method", "policy", "predictor", "observability",
                                            "il_source", "train_seed", "git_commit", "label")}
     (out / METRICS_FILE).write_text(json.dumps({"identity": identity, "test": summary,
-                                                "source": str(run_dir)}, indent=2) + "\n")
+                                                "source": run_dir.name}, indent=2) + "\n")
     return out
