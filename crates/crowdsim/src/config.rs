@@ -118,6 +118,13 @@ pub struct EnvConfig {
     pub kinematics: Kinematics,
     pub rotation_limit: f64,
     pub observability: Observability,
+    /// Show the humans in another row order at every observation (ours: the
+    /// ablation of human identity, docs/design.md "A per-human belief"); the
+    /// order is drawn from the episode seed and step (`observation::HumanOrder`).
+    /// Written to JSON only when true, so the config of every run without it
+    /// (and of runs from before the field) serialises as before.
+    #[serde(skip_serializing_if = "is_false")]
+    pub shuffle_humans: bool,
     pub success_reward: f64,
     pub collision_penalty: f64,
     pub discomfort_dist: f64,
@@ -164,6 +171,7 @@ impl Default for EnvConfig {
             kinematics: Kinematics::Holonomic,
             rotation_limit: std::f64::consts::FRAC_PI_4,
             observability: Observability::Partial,
+            shuffle_humans: false,
             success_reward: 1.0,
             collision_penalty: -0.25,
             discomfort_dist: 0.2,
@@ -180,6 +188,10 @@ impl Default for EnvConfig {
             obstacles: Vec::new(),
         }
     }
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn err(field: impl Into<String>, message: impl Into<String>) -> ConfigError {

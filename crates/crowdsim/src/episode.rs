@@ -15,7 +15,7 @@ use std::sync::Mutex;
 use crate::collision::{swept_separation, ObstacleGeometry};
 use crate::config::EnvConfig;
 use crate::error::{ConfigError, CrowdError};
-use crate::observation;
+use crate::observation::{self, HumanOrder};
 use crate::orca::{self, AgentState, Obstacles, OrcaScratch};
 use crate::reward::{Event, RewardParams, Transition};
 use crate::robot::{Motion, RobotModel, RobotState, HEADING_MIN_SPEED};
@@ -404,7 +404,9 @@ impl Episode {
     /// Write the robot's and the humans' observations.
     pub fn write_obs(&self, world: &World, robot_out: &mut [f64], humans_out: &mut [f64]) {
         self.robot.write_obs(robot_out);
-        observation::write_humans(world.config.observability, &self.humans, humans_out);
+        let c = &world.config;
+        let order = HumanOrder::of_step(c.shuffle_humans, self.seed, self.steps, c.num_humans);
+        observation::write_humans(c.observability, &self.humans, order, humans_out);
     }
 
     /// The hidden human states (reference results and tests only).

@@ -12,12 +12,16 @@
 //! * `Static`: humans stay where they are.
 //! * `Oracle`: the true ORCA step (reference only; in partial mode this uses
 //!   velocities the robot cannot observe).
+//!
+//! The predictors pair each human with itself by the simulator's index; the
+//! predicted rows are written in the next observation's row order (which
+//! `shuffle_humans` permutes; `observation::HumanOrder`).
 
 use rayon::prelude::*;
 
 use crate::batch::{check_len, BatchEnv, ROBOT_DIM};
 use crate::error::CrowdError;
-use crate::observation::write_predicted;
+use crate::observation::{write_predicted, HumanOrder};
 use crate::robot::{Command, RobotState};
 use crate::Vec2;
 
@@ -86,6 +90,7 @@ impl BatchEnv {
         };
         let dt = world.config.time_step;
         let observability = world.config.observability;
+        let shuffle = world.config.shuffle_humans;
 
         // The lookahead of one env (the humans' prediction once, then every candidate).
         let one = |(env, robot_rows, rewards, dones, human_rows): (
@@ -136,12 +141,13 @@ impl BatchEnv {
                     }
                 }
             }
-            for ((row, hs), (end, v)) in human_rows
-                .chunks_exact_mut(d)
-                .zip(humans)
-                .zip(look.ends.iter().zip(&look.velocities))
-            {
-                write_predicted(observability, *end, *v, hs.theta, hs.radius, row);
+            // In the row order of the next step's observation, the frame it predicts.
+            let order = HumanOrder::of_step(shuffle, env.seed, env.steps + 1, h);
+            for (j, row) in human_rows.chunks_exact_mut(d).enumerate() {
+                let i = order.human(j);
+                let hs = &humans[i];
+                let (end, v) = (look.ends[i], look.velocities[i]);
+                write_predicted(observability, end, v, hs.theta, hs.radius, row);
             }
             let steps_after = env.steps + 1;
             for a in 0..num_actions {

@@ -1,4 +1,4 @@
-"""Value networks (CADRL, LSTM-RL, SARL, P-RL), the lookahead agent and its loader."""
+"""Value networks (CADRL, LSTM-RL, SARL, P-RL, Belief-RL), the lookahead agent and its loader."""
 
 from prl_rs.policies.agent import ValueAgent
 from prl_rs.policies.loading import load_agent

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
+from prl_rs.policies.belief import BeliefRL
 from prl_rs.policies.cadrl import CADRL
 from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.lstm_rl import LSTMRL
 from prl_rs.policies.prl import PRL
 from prl_rs.policies.sarl import SARL
 
-NETWORKS = {"cadrl": CADRL, "lstm_rl": LSTMRL, "sarl": SARL, "prl": PRL}
+NETWORKS = {"cadrl": CADRL, "lstm_rl": LSTMRL, "sarl": SARL, "prl": PRL, "belief": BeliefRL}
 POLICIES = tuple(NETWORKS)
 
 

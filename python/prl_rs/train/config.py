@@ -95,6 +95,17 @@ DEFAULTS: dict[str, Any] = {
         "attention_dims": [64, 1],
         "decision_dims": [150, 100, 100, 1],
     },
+    # Ours, beyond the paper: a belief per human (docs/design.md, "A per-human belief").
+    # history and hidden as P-RL's history and lstm_hidden, embed_dims as its MLP1
+    # (= SARL's mlp1), attention_dims and decision_dims as SARL's attention and mlp3.
+    "belief": {
+        "history": 4,
+        "embed_dims": [150, 100],
+        "cell": "gru",
+        "hidden": 64,
+        "attention_dims": [100, 100, 1],
+        "decision_dims": [150, 100, 100, 1],
+    },
 }
 
 # Settings that only steer a run, not its result: they may differ on --resume.
@@ -103,6 +114,7 @@ RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_ev
 
 SHIPPED = ("paper", "quick", "crowdnav")
 PREDICTORS = ("constant_velocity", "static", "oracle")
+BELIEF_CELLS = ("gru", "lstm")  # prl_rs.policies.belief.CELLS (not imported: it needs torch)
 
 
 def _type_ok(value: Any, default: Any) -> bool:
@@ -195,7 +207,7 @@ def validate(cfg: dict[str, Any]) -> None:
         "train.grad_workers",
         "il.parallel_envs", "il.checkpoint_every_epochs", "il.lr", "il.batch_size", "rl.lr", "rl.batch_size",
         "rl.replay_capacity", "rl.target_update_episodes", "validation.episodes",
-        "prl.history", "prl.lstm_hidden", "lstm_rl.lstm_hidden",
+        "prl.history", "prl.lstm_hidden", "lstm_rl.lstm_hidden", "belief.history", "belief.hidden",
     ):
         positive(name)
     for name in (
@@ -213,6 +225,9 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["rl"]["predictor"] not in PREDICTORS:
         got = cfg["rl"]["predictor"]
         raise ValueError(f"rl.predictor must be one of {PREDICTORS}, got {got!r}")
+    if cfg["belief"]["cell"] not in BELIEF_CELLS:
+        got = cfg["belief"]["cell"]
+        raise ValueError(f"belief.cell must be one of {BELIEF_CELLS}, got {got!r}")
     if cfg["il"]["source"] not in ("oracle", "finite_difference"):
         got = cfg["il"]["source"]
         raise ValueError(f"il.source must be 'oracle' or 'finite_difference', got {got!r}")

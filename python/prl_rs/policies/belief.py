@@ -1,0 +1,117 @@
+"""Belief-RL: a belief per human (ours, beyond the paper; docs/design.md, "A per-human belief").
+
+P-RL pools the humans of a frame into one vector before its LSTM, so its
+memory holds the crowd, not any one human. Here each human keeps its own:
+
+* Track encoder: a human's pair features over the last ``history`` frames
+  (oldest first, each frame in its own robot-centric frame as in P-RL; under
+  partial observability position, orientation and radius, no velocity) go
+  through an MLP and a recurrent cell (GRU or LSTM) whose weights every human
+  shares; the cell's last state is that human's belief b_i.
+* Attention over humans: SARL's score of [b_i, mean_j b_j]
+  (``MeanContextScore``), a softmax over the humans, the weighted sum of the
+  beliefs.
+* Value head (MLP): [robot features of the newest frame, pooled belief] -> value.
+
+Row i of every frame must be the same human: the simulator's stable index,
+which is what a tracker's IDs give a real robot (the env's ``shuffle_humans``
+breaks this on purpose, to measure what identity is worth). Shared weights
+and set pooling make the value invariant to one permutation of the humans
+applied to every frame alike, and let a network trained with 5 humans run
+with any number.
+
+``value_candidates`` runs the track encoder over the k-1 frames all
+candidates share once per env, then one recurrent step per candidate frame
+from that state. ``last_weights`` holds the attention over humans of the latest
+pass: (B, H) from ``forward``, (N, A, H) from ``value_candidates``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from prl_rs.policies.common import MeanContextScore, ValueNetwork, mlp
+from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES
+
+CELLS = {"gru": nn.GRU, "lstm": nn.LSTM}
+
+
+def _map_state(state, fn):
+    """Apply fn to a recurrent state: h (GRU) or (h, c) (LSTM)."""
+    return tuple(fn(s) for s in state) if isinstance(state, tuple) else fn(state)
+
+
+class BeliefRL(ValueNetwork):
+    def __init__(
+        self,
+        history: int = 4,
+        embed_dims: Sequence[int] = (150, 100),
+        cell: str = "gru",
+        hidden: int = 64,
+        attention_dims: Sequence[int] = (100, 100, 1),
+        decision_dims: Sequence[int] = (150, 100, 100, 1),
+    ):
+        super().__init__()
+        if history < 1:
+            raise ValueError(f"belief.history must be >= 1, got {history}")
+        if hidden < 1:
+            raise ValueError(f"belief.hidden must be >= 1, got {hidden}")
+        if cell not in CELLS:
+            raise ValueError(f"belief.cell must be one of {tuple(CELLS)}, got {cell!r}")
+        if not attention_dims or attention_dims[-1] != 1:
+            raise ValueError("belief.attention_dims must end with 1 (the score)")
+        if not decision_dims or decision_dims[-1] != 1:
+            raise ValueError("belief.decision_dims must end with 1 (the value)")
+        self.history = int(history)
+        self.embed = mlp(PAIR_FEATURES, embed_dims, last_relu=True)
+        self.rnn = CELLS[cell](int(embed_dims[-1]), int(hidden), batch_first=True)
+        self.attention = MeanContextScore(int(hidden), attention_dims)
+        self.decision = mlp(ROBOT_FEATURES + int(hidden), decision_dims)
+        self.last_weights: torch.Tensor | None = None
+
+    def _tracks(self, frames: torch.Tensor) -> torch.Tensor:
+        """Frames (M, j, H, 13) -> per-human embedded tracks (M * H, j, E)."""
+        m, j, h = frames.shape[:3]
+        return self.embed(frames).transpose(1, 2).reshape(m * h, j, -1)
+
+    def _decide(self, robot: torch.Tensor, beliefs: torch.Tensor) -> torch.Tensor:
+        """Attention over humans of beliefs (..., H, hidden) and the value head."""
+        weights = torch.softmax(self.attention(beliefs), dim=-1)
+        self.last_weights = weights.detach()
+        pooled = (weights[..., None] * beliefs).sum(dim=-2)
+        return self.decision(torch.cat([robot, pooled], dim=-1)).squeeze(-1)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        if features.dim() != 4 or features.shape[1] != self.history:
+            raise ValueError(
+                f"Belief-RL needs features (batch, {self.history}, humans, 13), "
+                f"got {tuple(features.shape)}"
+            )
+        b, _, h = features.shape[:3]
+        out, _ = self.rnn(self._tracks(features))
+        beliefs = out[:, -1].reshape(b, h, -1)
+        return self._decide(features[:, -1, 0, :ROBOT_FEATURES], beliefs)
+
+    def value_candidates(self, history_feats: torch.Tensor, cand: torch.Tensor) -> torch.Tensor:
+        n, a, h = cand.shape[:3]
+        k = self.history
+        if history_feats.shape[1] != k - 1 or history_feats.shape[2] != h:
+            raise ValueError(
+                f"Belief-RL needs {k - 1} history frames of the candidates' {h} humans, "
+                f"got {tuple(history_feats.shape)}"
+            )
+        # One step per (candidate, human), batched; each candidate's humans stay together.
+        steps = self.embed(cand).reshape(n * a * h, 1, -1)
+        if k > 1:
+            _, state = self.rnn(self._tracks(history_feats))  # (1, N * H, hidden) per tensor
+            # The shared state of env e, human i, repeated for each of the A candidates.
+            state = _map_state(state, lambda s: s.reshape(1, n, 1, h, -1)
+                               .expand(1, n, a, h, s.shape[-1]).reshape(1, n * a * h, -1))
+            out, _ = self.rnn(steps, state)
+        else:
+            out, _ = self.rnn(steps)
+        beliefs = out[:, -1].reshape(n, a, h, -1)
+        return self._decide(cand[:, :, 0, :ROBOT_FEATURES], beliefs)

@@ -1,0 +1,240 @@
+"""Belief-RL (a belief per human) and the env's shuffle_humans option."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from prl_rs import _crowdsim
+from prl_rs.envs.config import resolve_config
+from prl_rs.evaluate.cli import main as evaluate_main
+from prl_rs.policies import load_agent
+from prl_rs.policies.agent import ValueAgent
+from prl_rs.policies.belief import BeliefRL
+from prl_rs.policies.networks import make_network
+from prl_rs.policies.prl import PRL
+from prl_rs.policies.state import PAIR_FEATURES, transform
+from prl_rs.train.config import DEFAULTS, build_config
+from prl_rs.train.trainer import Trainer, make_env
+
+torch.manual_seed(0)
+
+
+def feats(batch=3, k=4, humans=5, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    robot = torch.randn(batch * k, 9, generator=g)
+    robot[:, 7], robot[:, 8] = 0.3, 1.0
+    hum = torch.randn(batch * k, humans, 4, generator=g) * 2
+    hum[..., -1] = 0.3
+    return transform(robot, hum).reshape(batch, k, humans, PAIR_FEATURES)
+
+
+def tiny(*sets):
+    base = ["train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
+            "validation.every_episodes=0", "env.num_humans=2", "il.episodes=8", "il.epochs=1",
+            "rl.episodes=8", "train.parallel_envs=4", "rl.updates_per_episode=1"]
+    cfg, _ = build_config("quick", base + list(sets))
+    return cfg
+
+
+# ---- the network -------------------------------------------------------------------
+
+@pytest.mark.parametrize("cell", ["gru", "lstm"])
+def test_shapes_and_gradients_reach_every_parameter(cell):
+    model = BeliefRL(history=4, cell=cell)
+    v = model(feats(batch=6))
+    assert v.shape == (6,) and model.last_weights.shape == (6, 5)
+    v.sum().backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+
+
+def test_value_is_invariant_to_one_order_of_the_humans_across_frames():
+    model = BeliefRL()
+    x = feats(batch=4, seed=1)
+    perm = torch.tensor([3, 0, 4, 1, 2])
+    assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
+
+
+def test_value_reads_identity_where_prl_does_not():
+    # Another order of the humans in each frame breaks every track: Belief-RL's value
+    # changes, while P-RL, which pools each frame before its memory, cannot tell.
+    # An untrained value head is nearly flat (values ~0.08, the change ~1e-5), so the
+    # tolerance sits between that change and float32 round-off (~1e-8).
+    torch.manual_seed(0)
+    x = feats(batch=4, seed=2)
+    orders = [torch.tensor(o) for o in ([0, 1, 2, 3, 4], [4, 2, 0, 1, 3], [1, 3, 4, 0, 2],
+                                        [2, 0, 3, 4, 1])]
+    shuffled = torch.stack([x[:, t, orders[t]] for t in range(4)], dim=1)
+    belief, prl = BeliefRL(), PRL(history=4)
+    assert not torch.allclose(belief(x), belief(shuffled), rtol=0, atol=1e-7)
+    assert torch.allclose(prl(x), prl(shuffled), rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize(("cell", "history"), [("gru", 4), ("lstm", 4), ("gru", 2), ("gru", 1)])
+def test_candidates_match_full_forward(cell, history):
+    model = BeliefRL(history=history, cell=cell)
+    n, a, h = 3, 7, 5
+    hist = feats(batch=n, k=history - 1, seed=3)
+    cand = feats(batch=n * a, k=1, seed=4).reshape(n, a, h, PAIR_FEATURES)
+    fast = model.value_candidates(hist, cand)
+    weights = model.last_weights
+    seq = torch.cat([hist[:, None].expand(n, a, history - 1, h, PAIR_FEATURES),
+                     cand[:, :, None]], dim=2)
+    slow = model(seq.reshape(n * a, history, h, PAIR_FEATURES)).reshape(n, a)
+    assert fast.shape == (n, a)
+    assert torch.allclose(fast, slow, atol=1e-5)
+    assert weights.shape == (n, a, h)
+    assert torch.allclose(weights.reshape(n * a, h), model.last_weights, atol=1e-5)
+
+
+def test_wrong_history_is_a_clear_error():
+    model = BeliefRL(history=4)
+    with pytest.raises(ValueError, match=r"Belief-RL needs features \(batch, 4"):
+        model(feats(k=3))
+    with pytest.raises(ValueError, match="Belief-RL needs 3 history frames"):
+        model.value_candidates(feats(k=2), feats(k=1).reshape(3, 1, 5, PAIR_FEATURES))
+
+
+def test_a_network_built_for_five_humans_accepts_ten():
+    # Trained (here: built) with 5 humans, run with 10 and with the mixed scenario.
+    model = make_network("belief", DEFAULTS["belief"])
+    assert model(feats(humans=5)).shape == (3,)
+    assert model(feats(humans=10)).shape == (3,)
+    cand = feats(batch=2 * 81, k=1, humans=10).reshape(2, 81, 10, PAIR_FEATURES)
+    assert model.value_candidates(feats(batch=2, k=3, humans=10), cand).shape == (2, 81)
+    for env_cfg in ({"num_humans": 10}, {"num_humans": 10, "scenario": "mixed"}):
+        cfg = resolve_config(env_cfg)
+        env = _crowdsim.BatchEnv(cfg, 2, 1)
+        env.reset(np.array([1, 2], dtype=np.uint64))
+        agent = ValueAgent(model, cfg, 0.9)
+        agent.reset(2)
+        for _ in range(5):
+            env.step_discrete(agent.act(env).astype(np.uint32))
+        assert agent.human_hist.shape == (2, 4, 10, 4)
+
+
+@pytest.mark.parametrize(("item", "message"), [
+    ("belief.cell=rnn", "belief.cell must be one of"),
+    ("belief.history=0", "belief.history must be > 0"),
+    ("belief.hidden=0", "belief.hidden must be > 0"),
+    ("belief.hiden=8", "unknown config key 'belief.hiden'"),
+])
+def test_bad_config_names_the_key(item, message):
+    with pytest.raises(ValueError, match=message):
+        build_config("quick", [item])
+
+
+def test_bad_network_settings_name_the_key():
+    with pytest.raises(ValueError, match=r"belief\.cell"):
+        make_network("belief", {"cell": "rnn"})
+    with pytest.raises(ValueError, match=r"belief\.decision_dims"):
+        make_network("belief", {"decision_dims": [10, 2]})
+    with pytest.raises(ValueError, match=r"\[belief\]"):
+        make_network("belief", {"width": 3})
+
+
+def test_network_factory_matches_config_defaults():
+    model = make_network("belief", tiny()["belief"])
+    assert isinstance(model, BeliefRL) and model.history == DEFAULTS["belief"]["history"]
+
+
+# ---- what it observes ----------------------------------------------------------------
+
+def test_lookahead_values_carry_no_hidden_state():
+    # Partial observability: give every human another velocity, goal and preferred
+    # speed after a few steps (position, orientation, radius kept). The values of
+    # every candidate must not move with the predictors that use observations only;
+    # with the oracle predictor (hidden state) they must.
+    cfg = resolve_config({"num_humans": 5})
+    env = _crowdsim.BatchEnv(cfg, 2, 1)
+    env.reset(np.array([7, 8], dtype=np.uint64))
+    agent = ValueAgent(BeliefRL(), cfg, 0.9)
+    agent.reset(2)
+    for _ in range(4):  # humans under way, history filled with distinct frames
+        env.step_discrete(agent.act(env).astype(np.uint32))
+    rows = np.arange(2)
+
+    def values():
+        out = {}
+        for predictor in ("constant_velocity", "static", "oracle"):
+            agent.predictor = predictor
+            out[predictor] = agent.q_values(env, rows)[0]
+        return out
+
+    before = values()
+    rng = np.random.default_rng(0)
+    for i in range(2):
+        for h in range(5):
+            env.oracle_set_human_hidden(i, h, tuple(rng.uniform(-2, 2, 2)),
+                                        tuple(rng.uniform(-4, 4, 2)), float(rng.uniform(0.5, 2)))
+    after = values()
+    assert torch.equal(before["constant_velocity"], after["constant_velocity"])
+    assert torch.equal(before["static"], after["static"])
+    assert not torch.equal(before["oracle"], after["oracle"])
+
+
+# ---- shuffle_humans --------------------------------------------------------------------
+
+def test_shuffle_humans_is_off_by_default_and_written_only_when_on():
+    assert "shuffle_humans" not in resolve_config({})
+    assert resolve_config({"shuffle_humans": True})["shuffle_humans"] is True
+    with pytest.raises(TypeError, match="shuffle_humans"):  # wrong types: TypeError naming it
+        resolve_config({"shuffle_humans": "yes"})
+
+
+def test_shuffled_frames_hold_the_same_humans_in_other_rows():
+    # What the agent stacks: the same humans each frame, in rows that change between
+    # frames, so the tracks Belief-RL reads mix humans (the identity ablation).
+    envs, agents = [], []
+    for shuffle in (False, True):
+        cfg = resolve_config({"num_humans": 5, "shuffle_humans": shuffle})
+        env = _crowdsim.BatchEnv(cfg, 2, 1)
+        env.reset(np.array([3, 4], dtype=np.uint64))
+        agent = ValueAgent(BeliefRL(), cfg, 0.9)
+        agent.reset(2)
+        envs.append(env)
+        agents.append(agent)
+    for _ in range(6):
+        actions = agents[0].act(envs[0]).astype(np.uint32)
+        agents[1].observe(envs[1].robot_obs(), envs[1].human_obs())
+        for env in envs:
+            env.step_discrete(actions)
+    plain, shuf = agents[0].human_hist, agents[1].human_hist  # (2, 4, 5, 4)
+    assert torch.equal(agents[0].robot_hist, agents[1].robot_hist)
+
+    def positions(frames):  # each frame's humans by x, whatever their rows
+        return torch.sort(frames[..., 0], dim=-1).values
+
+    assert torch.equal(positions(plain), positions(shuf))  # the same humans in every frame
+    assert not torch.equal(plain, shuf)  # in other rows
+
+
+# ---- training, loading, evaluation -------------------------------------------------------
+
+def test_trains_loads_and_evaluates(tmp_path):
+    run = tmp_path / "belief"
+    assert Trainer("belief", tiny(), run).run() == "done"
+    agent = load_agent(run)
+    assert isinstance(agent.network, BeliefRL) and agent.policy == "belief"
+    env = make_env(agent.env_config, 2, 1)
+    env.reset([1, 2])
+    agent.reset(2)
+    assert agent.act(env, None).shape == (2,)
+    assert agent.last_attention is None  # the frame weights are P-RL's
+    # Trained with 2 humans; tested on 2 cases as trained, then with 10 in the mixed scenario.
+    assert evaluate_main(["--run", str(run), "--cases", "2", "--out", str(tmp_path / "e")]) == 0
+    data = json.loads((tmp_path / "e" / "metrics.json").read_text())
+    assert data["method"] == "Belief-RL" and data["policy"] == "belief"
+    assert data["runs"][0]["metrics"]["num_cases"] == 2
+    assert evaluate_main(["--run", str(run), "--cases", "2", "--num-humans", "10",
+                          "--scenario", "mixed", "--out", str(tmp_path / "h10")]) == 0
+    data = json.loads((tmp_path / "h10" / "metrics.json").read_text())
+    assert data["env_config"]["num_humans"] == 10 and data["env_config"]["scenario"] == "mixed"
+
+
+def test_trains_with_shuffled_humans(tmp_path):
+    cfg = tiny("env.shuffle_humans=true")
+    assert Trainer("belief", cfg, tmp_path).run() == "done"
+    assert load_agent(tmp_path).env_config["shuffle_humans"] is True
