@@ -455,6 +455,10 @@ def test_cli_on_a_tiny_training_run(tiny_run, tmp_path):
         'predictor = "constant_velocity"', 'predictor = "static"'))
     assert main(["--run", str(tiny_run), "--run", str(twin), "--cases", "4",
                  "--out", str(tmp_path / "y")]) == 2
+    (twin / "config.toml").write_text(cfg.replace("seed = 0\n", "seed = 1\n", 1).replace(
+        "lr = 0.001", "lr = 0.002"))
+    assert main(["--run", str(tiny_run), "--run", str(twin), "--cases", "4",
+                 "--out", str(tmp_path / "z")]) == 2
     # the comparison table finds RUN/eval/metrics.json
     assert main(["--compare", str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
     assert "| P-RL (const. vel.) |" in (tmp_path / "cmp" / "table1.md").read_text()
@@ -515,3 +519,23 @@ def test_orca_baseline_matches_crowdnav_on_500_cases(tmp_path, args, crowdnav):
     m = json.loads((out / "metrics.json").read_text())["runs"][0]["metrics"]
     assert m["num_cases"] == 500
     assert abs(m["success_rate"] - crowdnav) <= 0.05
+
+
+@needs_env
+def test_shipped_models_list_and_evaluate(tmp_path, capsys):
+    from prl_rs.evaluate.models import list_models, shipped_metrics
+
+    shipped = list_models()
+    assert shipped, "the package ships trained models (python/prl_rs/models/)"
+    assert main(["--list-models"]) == 0
+    listed = capsys.readouterr().out
+    assert "shipped models" in listed and all(name[:3] in listed for name in shipped)
+    name, path = next(iter(shipped.items()))
+    info = shipped_metrics(path)
+    assert info["identity"]["train_seed"] == 0 and info["test"]["num_cases"] == 500
+    out = tmp_path / "m"
+    assert main(["--model", name, "--cases", "3", "--out", str(out)]) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["predictor"] == info["identity"]["predictor"] and data["train_seed"] == 0
+    assert main(["--model", "no-such-model"]) == 2
+    assert "no such shipped model" in capsys.readouterr().out

@@ -11,6 +11,8 @@ cases under the same env settings).
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -19,6 +21,14 @@ from prl_rs.evaluate.config import METHOD_NAMES
 
 IDENTITY_KEYS = ("method", "policy", "predictor", "observability", "il_source", "train_seed",
                  "scenario", "num_humans", "git_commit")
+# Also recorded (since 2026-12-15, after the keys above): a digest of every other
+# setting that shapes the result, so that runs differing in, say, rl.lr or the
+# replay rule are never pooled either. Files without it pool on the keys above.
+DIGEST_KEY = "config_digest"
+# Settings that do not change what a run learns (or are identity keys already).
+_NOT_RESULT = {("train", "seed"), ("train", "torch_threads"), ("train", "sim_threads"),
+               ("train", "progress"), ("train", "stop_after_rounds"),
+               ("train", "checkpoint_every_rounds"), ("il", "checkpoint_every_epochs")}
 # The trainer's default where a run's config.toml predates the key.
 _TRAIN_DEFAULTS = {"predictor": "constant_velocity"}
 
@@ -34,6 +44,9 @@ def run_identity(run_dir: Path, run_cfg: Mapping[str, Any], policy: str | None) 
     il = run_cfg.get("il", {})
     train = run_cfg.get("train", {})
     info = read_run_info(run_dir)
+    settings = {t: {k: v for k, v in sorted(vals.items()) if (t, k) not in _NOT_RESULT}
+                for t, vals in sorted(run_cfg.items()) if isinstance(vals, Mapping)}
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode())
     return {
         "method": METHOD_NAMES.get(policy or "", policy),
         "policy": policy,
@@ -44,6 +57,7 @@ def run_identity(run_dir: Path, run_cfg: Mapping[str, Any], policy: str | None) 
         "scenario": env.get("scenario"),
         "num_humans": env.get("num_humans"),
         "git_commit": info.get("git_commit", "unknown"),
+        DIGEST_KEY: digest.hexdigest()[:16],
     }
 
 
@@ -66,12 +80,12 @@ def identity_of(result: Mapping[str, Any]) -> dict[str, Any] | None:
     """The identity a metrics.json records, or None for files written before it did."""
     if not all(k in result for k in IDENTITY_KEYS):
         return None
-    return {k: result[k] for k in IDENTITY_KEYS}
+    return {k: result.get(k) for k in (*IDENTITY_KEYS, DIGEST_KEY)}
 
 
 def pool_key(identity: Mapping[str, Any]) -> tuple:
     """Everything but the training seed."""
-    return tuple((k, identity[k]) for k in IDENTITY_KEYS if k != "train_seed")
+    return tuple((k, identity.get(k)) for k in (*IDENTITY_KEYS, DIGEST_KEY) if k != "train_seed")
 
 
 def label(identity: Mapping[str, Any]) -> str:
@@ -100,7 +114,8 @@ def check_poolable(identities: list[Mapping[str, Any]], sources: list[str]) -> N
     for ident, src in zip(identities[1:], sources[1:], strict=True):
         key = pool_key(ident)
         if key != first:
-            diff = [k for (k, a), (_, b) in zip(first, key, strict=True) if a != b]
+            diff = [k if k != DIGEST_KEY else "other trainer settings (their config.toml)"
+                    for (k, a), (_, b) in zip(first, key, strict=True) if a != b]
             raise ValueError(
                 f"{src} differs from {sources[0]} in {', '.join(diff)}: runs are averaged only "
                 "when they differ in their training seed alone (evaluate them separately and "
