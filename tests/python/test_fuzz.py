@@ -16,7 +16,7 @@ extras (lookahead, orca_actions, reset_envs, record capacity), ``prl_rs.rvo2``
 subprocesses).
 
 Profiles (env var ``PRL_FUZZ_PROFILE``): ``ci`` (default) runs a few thousand
-cases in seconds; ``long`` runs about 1.05 million (see docs/benchmarks.md,
+cases in seconds; ``long`` runs about 1.08 million (see docs/benchmarks.md,
 "Fuzzing", for the command and the last result). ``PRL_FUZZ_EXAMPLES=N``
 overrides the examples per test.
 """
@@ -42,21 +42,25 @@ from prl_rs.envs import CrowdNavVectorEnv, default_config
 
 # ---- profiles ------------------------------------------------------------------------
 
-PROFILES = {"ci": 300, "long": 150_000}  # examples per test (7 property tests)
+PROFILES = {"ci": 300, "long": 150_000}  # examples per test, times its weight (sum 7.2)
 _profile = os.environ.get("PRL_FUZZ_PROFILE", "ci")
 if _profile not in PROFILES:
     raise ValueError(f"PRL_FUZZ_PROFILE must be one of {sorted(PROFILES)}, got {_profile!r}")
 EXAMPLES = int(os.environ.get("PRL_FUZZ_EXAMPLES", PROFILES[_profile]))
 
-# Applied per test (not a global profile) so that other hypothesis tests keep theirs.
-FUZZ = settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    database=None,
-    print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
-                           HealthCheck.data_too_large],
-)
+
+
+def fuzz(weight: float = 1.0) -> settings:
+    """Settings applied per test (not a global profile, so other hypothesis tests keep
+    theirs); ``weight`` scales the examples: fewer for costly tests, more for cheap ones."""
+    return settings(
+        max_examples=max(1, int(EXAMPLES * weight)),
+        deadline=None,
+        database=None,
+        print_blob=True,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
+                               HealthCheck.data_too_large],
+    )
 
 ALLOWED = (ValueError, TypeError, IndexError)
 
@@ -192,7 +196,7 @@ def valid_action(env, rng: np.random.Generator):
 
 # ---- the single env -------------------------------------------------------------------
 
-@FUZZ
+@fuzz()
 @given(cfg=env_configs(), action_type=st.sampled_from(["discrete", "continuous", "discrete", "x"]),
        seed=SEEDS, actions=st.lists(st.one_of(DISCRETE_ACTIONS, CONTINUOUS_ACTIONS), max_size=12))
 def test_single_env_configs_seeds_and_actions(cfg, action_type, seed, actions):
@@ -276,7 +280,7 @@ def batch_actions(draw, n: int):
     return np.array(draw(st.lists(st.integers(-(2**40), 2**40), min_size=n, max_size=n)))
 
 
-@FUZZ
+@fuzz(0.4)
 @given(data=st.data(), cfg=env_configs(max_fields=3), n=st.integers(1, 6),
        autoreset=st.booleans(), action_type=st.sampled_from(["discrete", "continuous"]),
        seed=VECTOR_SEEDS, options=RESET_OPTIONS)
@@ -321,7 +325,7 @@ def test_vector_env_configs_seeds_options_and_actions(data, cfg, n, autoreset, a
 
 # ---- the raw BatchEnv extras -------------------------------------------------------
 
-@FUZZ
+@fuzz(1.2)
 @given(cfg=env_configs(max_fields=3), n=st.integers(1, 4), predictor=st.one_of(
            st.sampled_from(["constant_velocity", "static", "oracle"]), JUNK),
        candidates=st.one_of(st.none(), CONTINUOUS_ACTIONS,
@@ -406,7 +410,7 @@ def rvo_names(func_name: str) -> set[str]:
     }
 
 
-@FUZZ
+@fuzz()
 @given(data=st.data(),
        ctor=st.one_of(SANE_CTOR, st.lists(RVO_ARG, min_size=6, max_size=9).map(tuple)),
        calls=st.lists(st.sampled_from(SIM_METHODS), max_size=14),
@@ -435,7 +439,7 @@ def test_rvo2_arbitrary_positional_calls(data, ctor, calls, keywords):
             check_error(exc, rvo_names(name))
 
 
-@FUZZ
+@fuzz()
 @given(ctor=SANE_CTOR,
        agents=st.lists(st.tuples(st.floats(-20, 20), st.floats(-20, 20)), min_size=1, max_size=12),
        prefs=st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=1, max_size=12),
@@ -489,7 +493,7 @@ def _train_key():
         [*sorted(TRAIN_DEFAULTS.get(t) or DEFAULTS), "bogus"])))
 
 
-@FUZZ
+@fuzz()
 @given(items=st.lists(st.one_of(
     st.tuples(_train_key(), VALUE_TEXT).map(lambda kv: f"{kv[0][0]}.{kv[0][1]}={kv[1]}"),
     st.text(max_size=15)), max_size=4))
@@ -506,7 +510,7 @@ def test_trainer_set_values(items):
         check_error(exc, set(cfg["env"]) | {"num_humans"})
 
 
-@FUZZ
+@fuzz(1.6)
 @given(items=st.lists(st.one_of(
     st.tuples(st.sampled_from([*sorted(DEFAULTS), "bogus"]), VALUE_TEXT).map("=".join),
     st.text(max_size=15)), max_size=4),
