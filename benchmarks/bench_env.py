@@ -101,7 +101,8 @@ def bench_vector(num_envs: int, seconds: float, seed: int, num_threads: int) -> 
         env.step(actions[i % pool])
 
     timing = _timed(step, seconds, batch=16)
-    episodes = len(env.pop_episode_records()["seed"])
+    # The batch keeps only the newest records (issue 13); it counts the ones it dropped.
+    episodes = len(env.pop_episode_records()["seed"]) + env.sim.records_dropped
     return _entry(
         "CrowdNavVectorEnv", num_envs, timing, num_threads=env.sim.num_threads, episodes=episodes
     )
