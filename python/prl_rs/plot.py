@@ -4,6 +4,13 @@ Four panels like the paper's Fig. 2 (success rate, collision rate, reward,
 navigation time against training episodes), one line per run, smoothed with a
 trailing moving average, written as FILE_STEM.png and FILE_STEM.svg (Agg).
 
+``--bands`` draws one line per *group* of runs instead: the mean over the
+group's runs (training seeds, typically) with a shaded band from their
+minimum to their maximum. Runs with the same ``--labels`` name form a group;
+without ``--labels`` the group is the run dir's name less a trailing
+``-seedN`` (the sweep's trial names), so ``trials/prl-*-seed*`` plots one
+band per setting.
+
 Reads each run's ``log.csv`` (written by ``python -m prl_rs.train``). Tolerant
 of the log's exact layout: the x axis is the first present of ``episode``,
 ``episodes``; a ``phase`` column, when present, selects the rows of
@@ -16,6 +23,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -36,6 +44,7 @@ PANELS = (
 )
 X_COLUMNS = ("episode", "episodes", "episode_count")
 SPARSE_POINTS = 30
+SEED_SUFFIX = re.compile(r"-seed\d+$")
 
 
 def read_log(path: Path) -> list[dict[str, str]]:
@@ -100,40 +109,74 @@ def smooth(y: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
+def band(curves: Sequence[tuple[np.ndarray, np.ndarray]]):
+    """(x, mean, min, max, n) of curves on the first curve's x grid, cut to the x
+    range every curve covers (seeds of one schedule log the same x; others are
+    interpolated linearly)."""
+    lo = max(x[0] for x, _ in curves)
+    hi = min(x[-1] for x, _ in curves)
+    grid = curves[0][0]
+    grid = grid[(grid >= lo) & (grid <= hi)]
+    if grid.size == 0:
+        return None
+    ys = np.stack([np.interp(grid, x, y) for x, y in curves])
+    return grid, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0), len(curves)
+
+
+def group_labels(run_dirs: Sequence[Path], labels: Sequence[str] | None) -> list[str]:
+    if labels:
+        return list(labels)
+    return [SEED_SUFFIX.sub("", Path(d).resolve().name) for d in run_dirs]
+
+
 def plot_runs(
     run_dirs: Sequence[Path],
     out_stem: Path,
     labels: Sequence[str] | None = None,
     window: int = 1,
     phase: str = "auto",
+    bands: bool = False,
 ) -> list[Path]:
     if not run_dirs:
         raise ValueError("no run directories given")
     if labels is not None and len(labels) != len(run_dirs):
         raise ValueError(f"--labels has {len(labels)} names for {len(run_dirs)} runs")
-    labels = list(labels) if labels else [Path(d).resolve().name for d in run_dirs]
+    if bands:
+        labels = group_labels(run_dirs, labels)
+    else:
+        labels = list(labels) if labels else [Path(d).resolve().name for d in run_dirs]
     logs = [read_log(d) for d in run_dirs]
+    # (label, logs) per line: a group of runs with --bands, else each run alone
+    lines: list[tuple[str, list[list[dict[str, str]]]]] = []
+    for rows, label in zip(logs, labels, strict=True):
+        same = [members for name, members in lines if name == label] if bands else []
+        if same:
+            same[0].append(rows)
+        else:
+            lines.append((label, [rows]))
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
     try:
         for ax, (title, names, ylabel) in zip(axes.flat, PANELS, strict=True):
             drawn = False
-            for k, (rows, label) in enumerate(zip(logs, labels, strict=True)):
-                s = series(rows, names, phase)
-                if s is None:
+            for k, (label, members) in enumerate(lines):
+                curves = [s for s in (series(rows, names, phase) for rows in members) if s]
+                if not curves:
                     continue
-                x, y = s
-                # One colour per run across panels; markers so that short logs
-                # (a single logged window) still show.
+                curves = [(x, smooth(y, window)) for x, y in curves]
+                color = f"C{k % 10}"  # one colour per line across panels
+                if bands:
+                    b = band(curves)
+                    if b is None:
+                        continue
+                    x, y, y_lo, y_hi, n = b
+                    label = f"{label} (n={n})"
+                    if n > 1:
+                        ax.fill_between(x, y_lo, y_hi, color=color, alpha=0.2, lw=0)
+                else:
+                    x, y = curves[0]
+                # Markers so that short logs (a single logged window) still show.
                 marker = "o" if x.size <= SPARSE_POINTS else None
-                ax.plot(
-                    x,
-                    smooth(y, window),
-                    label=label,
-                    lw=1.5,
-                    color=f"C{k % 10}",
-                    marker=marker,
-                    markersize=4,
-                )
+                ax.plot(x, y, label=label, lw=1.5, color=color, marker=marker, markersize=4)
                 drawn = True
             ax.set_title(title)
             ax.set_xlabel("episodes")
@@ -152,6 +195,8 @@ def plot_runs(
                     color="gray",
                 )
         note = f" (moving average over {window} log rows)" if window > 1 else ""
+        if bands:
+            note += "; mean over runs, band min to max"
         fig.suptitle(f"Training curves{note}")
         fig.tight_layout()
         out_stem = Path(out_stem)
@@ -182,7 +227,19 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE_STEM",
         help="output path without extension (.png and .svg are written)",
     )
-    p.add_argument("--labels", nargs="+", default=None, help="legend names, one per run")
+    p.add_argument(
+        "--labels",
+        nargs="+",
+        default=None,
+        help="legend names, one per run (with --bands, runs of one name form a group)",
+    )
+    p.add_argument(
+        "--bands",
+        action="store_true",
+        help="one line per group of runs (mean, band min to max; e.g. the training "
+        "seeds of one setting); groups by --labels, else by the dir name less a "
+        "trailing -seedN",
+    )
     p.add_argument(
         "--smooth",
         type=int,
@@ -198,7 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     try:
-        paths = plot_runs(args.runs, args.out, args.labels, args.smooth, args.phase)
+        paths = plot_runs(args.runs, args.out, args.labels, args.smooth, args.phase,
+                          bands=args.bands)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -158,3 +158,33 @@ def test_plot_errors(tmp_path):
     assert plot.main([str(tmp_path), "--out", str(tmp_path / "x")]) == 2
     with pytest.raises(ValueError, match="labels"):
         plot.plot_runs([tmp_path], tmp_path / "x", labels=["a", "b"])
+
+
+def test_plot_band_over_seeds():
+    a = (np.array([0.0, 10, 20, 30]), np.array([0.0, 1, 2, 3]))
+    b = (np.array([10.0, 20, 30, 40]), np.array([3.0, 3, 3, 3]))
+    x, mean, lo, hi, n = plot.band([a, b])
+    # cut to the range both cover, on the first curve's grid
+    assert x.tolist() == [10, 20, 30] and n == 2
+    assert mean.tolist() == [2.0, 2.5, 3.0]
+    assert lo.tolist() == [1, 2, 3] and hi.tolist() == [3, 3, 3]
+    # curves that share no x range give no band
+    assert plot.band([a, (np.array([50.0, 60]), np.array([1.0, 1]))]) is None
+    # a grid between the other curve's points is interpolated
+    c = (np.array([0.0, 30]), np.array([0.0, 30]))
+    assert plot.band([a, c])[1].tolist() == [0.0, 5.5, 11.0, 16.5]
+
+
+def test_plot_bands_group_by_seed_suffix(tmp_path):
+    dirs = []
+    for name in ("prl-static-partial-seed0", "prl-static-partial-seed1", "sarl-static-partial-seed0"):
+        d = tmp_path / name
+        d.mkdir()
+        write_log(d / "log.csv", [{"episode": 10 * i, "success_rate": i / 10} for i in range(10)],
+                  ["episode", "success_rate"])
+        dirs.append(d)
+    assert plot.group_labels(dirs, None) == ["prl-static-partial"] * 2 + ["sarl-static-partial"]
+    assert plot.group_labels(dirs, ["a", "b", "a"]) == ["a", "b", "a"]
+    out = tmp_path / "bands"
+    assert plot.main([*map(str, dirs), "--bands", "--out", str(out)]) == 0
+    assert out.with_suffix(".png").stat().st_size > 1000
