@@ -188,6 +188,31 @@ def test_changed_sweep_file_is_refused(tmp_path, capsys):
     assert "made by a different sweep" in err and "trials added" in err and "seed1" in err
 
 
+def test_amend_changes_only_unstarted_trials(tmp_path):
+    out = tmp_path / "s"
+    out.mkdir()
+    _record_or_check(load(write_sweep(tmp_path)), out)
+    (out / "trials" / "prl-static-partial-seed0").mkdir(parents=True)  # started
+    # cadrl (not started) -> sarl, and a seed added: allowed with amend, recorded
+    amended = TINY.replace('["prl", "cadrl"]', '["prl", "sarl"]').replace(
+        "seeds = [0]", "seeds = [0, 1]")
+    with pytest.raises(ValueError, match="--amend when only trials that have not started"):
+        _record_or_check(load(write_sweep(tmp_path, amended, "a.toml")), out)
+    _record_or_check(load(write_sweep(tmp_path, amended, "a.toml")), out, amend=True)
+    stored = json.loads((out / "sweep.json").read_text())
+    assert "sarl-static-partial-seed1" in stored["trials"]
+    assert "cadrl-static-partial-seed0" not in stored["trials"]
+    assert "sarl" in (out / "sweep.toml").read_text()
+    _record_or_check(load(write_sweep(tmp_path, amended, "a.toml")), out)  # now the same sweep
+    # a started trial may not be removed or changed, nor the eval sets
+    dropped = amended.replace('["prl", "sarl"]', '["sarl"]')
+    with pytest.raises(ValueError, match="started trials prl-static-partial-seed0"):
+        _record_or_check(load(write_sweep(tmp_path, dropped, "b.toml")), out, amend=True)
+    evals = amended.replace('test = ["--cases", "4"]', 'test = ["--cases", "5"]')
+    with pytest.raises(ValueError, match="eval"):
+        _record_or_check(load(write_sweep(tmp_path, evals, "c.toml")), out, amend=True)
+
+
 # ---- the summary, on a made-up sweep dir ----------------------------------------------
 
 SUMMARY_SWEEP = TINY.replace('policies = ["prl", "cadrl"]', 'policies = ["prl"]').replace(

@@ -57,6 +57,10 @@ def parser() -> argparse.ArgumentParser:
                    help="one line per trial event instead of a live display")
     r.add_argument("--dry-run", action="store_true",
                    help="print each trial's commands and whether it is done; run nothing")
+    r.add_argument("--amend", action="store_true",
+                   help="accept a sweep file that adds, removes or changes trials that "
+                   "have not started in this dir (no trials/<id>/ yet); started trials, "
+                   "the config and the eval sets must stay as they were")
 
     s = sub.add_parser("summary", help="write and print the summary of a sweep dir",
                        description="Table 1 rows per eval set from a sweep dir (finished "
@@ -103,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         return run_sweep(sweep, out, backend=args.backend, parallel=args.parallel,
                          cpus=args.cpus, cpus_per_trial=args.cpus_per_trial,
-                         address=args.address, live=not args.no_progress, console=console)
+                         address=args.address, live=not args.no_progress, console=console,
+                         amend=args.amend)
     except (ValueError, FileNotFoundError) as exc:
         console.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
         return 2

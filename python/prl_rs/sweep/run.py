@@ -42,19 +42,32 @@ def _claim(out: Path):
         yield
 
 
-def _record_or_check(sweep: Sweep, out: Path) -> None:
+def _record_or_check(sweep: Sweep, out: Path, amend: bool = False) -> None:
     """A new sweep dir records its sweep; an existing one must have been made by
-    the same sweep (comments and layout of the file may change, trials may not)."""
+    the same sweep (comments and layout of the file may change, trials may not),
+    or, with ``amend``, differ only in trials that have not started."""
     path = out / summary.SPEC
     new = json.loads(json.dumps(sweep.record()))
     if path.exists():
-        diff = spec_mod.differences(json.loads(path.read_text()), new)
-        if diff:
+        stored = json.loads(path.read_text())
+        diff = spec_mod.differences(stored, new)
+        if not diff:
+            return
+        if not amend:
             raise ValueError(
                 f"{out} was made by a different sweep ({'; '.join(diff)}). A sweep dir "
-                "belongs to one sweep: restore the sweep file, or give a new --out"
+                "belongs to one sweep: restore the sweep file, give a new --out, or "
+                "--amend when only trials that have not started differ"
             )
-        return
+        started = [t for t in spec_mod.touched_trials(stored, new)
+                   if (out / "trials" / t).exists()]
+        shared = [k for k in ("config", "config_sha256", "eval") if stored.get(k) != new.get(k)]
+        if started or shared:
+            what = ([f"started trials {', '.join(started)}"] if started else []) + shared
+            raise ValueError(
+                f"--amend changes only trials that have not started; {out} differs in "
+                f"{'; '.join(what)}"
+            )
     tmp = out / f".{summary.SPEC}.tmp"
     tmp.write_text(json.dumps(new, indent=2) + "\n")
     os.replace(tmp, path)
@@ -99,7 +112,7 @@ def plan(sweep: Sweep, out: Path, share: int, console: Console) -> None:
 def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int = 1,
               cpus: int | None = None, cpus_per_trial: int | None = None,
               address: str | None = None, live: bool = True,
-              console: Console | None = None) -> int:
+              console: Console | None = None, amend: bool = False) -> int:
     """Run what is left of a sweep; 0 when every trial is done, 1 when some failed."""
     console = console or Console()
     out = Path(out).resolve()
@@ -108,7 +121,7 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
     out.mkdir(parents=True, exist_ok=True)
     with _claim(out):
         # 1. The sweep dir belongs to this sweep.
-        _record_or_check(sweep, out)
+        _record_or_check(sweep, out, amend)
 
         # 2. Plan: trials marked done are not run again.
         todo = [t for t in sweep.trials if not is_done(out / "trials" / t.id, sweep.evals)]

@@ -329,6 +329,12 @@ def _trial(config, policy, predictor, obs, seed, shared, own, build_config, reso
                  il_source=cfg["il"]["source"])
 
 
+def touched_trials(stored: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """Ids of the trials a re-read sweep file removes or changes."""
+    old_t, new_t = stored.get("trials", {}), new["trials"]
+    return [t for t in old_t if t not in new_t or old_t[t] != new_t[t]]
+
+
 def differences(stored: dict[str, Any], new: dict[str, Any]) -> list[str]:
     """How a re-read sweep file differs from the one the sweep dir was made with."""
     out = []
