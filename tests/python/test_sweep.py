@@ -105,7 +105,7 @@ def test_shipped_table1_sweep_has_the_seven_rows_on_three_seeds_and_4_eval_sets(
     table1 = {(p, pred, "partial", "") for p in ("prl", "sarl") for pred in
               ("static", "constant_velocity")}
     table1 |= {("lstm_rl", "static", "partial", ""), ("cadrl", "static", "partial", ""),
-               ("sarl", "static", "full", "")}
+               ("sarl", "constant_velocity", "full", "")}
     assert table1 <= set(seeds)  # (ablation rows may come on top)
     assert all(seeds[row] == {0, 1, 2} for row in table1)
     assert all(t.config == "paper" for t in sweep.trials)
