@@ -164,12 +164,15 @@ pub fn finite_floats(obj: &Bound<'_, PyAny>, name: &str, shape: &[usize]) -> PyR
         )));
     };
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        let cols = shape.last().copied().unwrap_or(1).max(1);
-        let at = if shape.len() >= 2 {
-            format!("[{}, {}]", i / cols, i % cols)
-        } else {
-            format!("[{i}]")
-        };
+        // The index of the value in every dimension (row-major).
+        let mut rest = i;
+        let mut index = vec![0; shape.len().max(1)];
+        for (k, &dim) in shape.iter().enumerate().rev() {
+            index[k] = rest % dim.max(1);
+            rest /= dim.max(1);
+        }
+        let parts: Vec<String> = index.iter().map(|v| v.to_string()).collect();
+        let at = format!("[{}]", parts.join(", "));
         return Err(PyValueError::new_err(format!(
             "{name}{at} = {} is not finite",
             values[i]

@@ -375,15 +375,31 @@ impl PyBatchEnv {
 
     /// One-step lookahead of every candidate in every env (state unchanged).
     /// Returns next_robot (N, A, 9), reward (N, A), done (N, A), humans (N, H, D).
-    #[pyo3(signature = (predictor = "constant_velocity", candidates = None))]
+    /// `predicted` (N, H, 2): the humans' next positions from the caller, row j
+    /// of env k the human in row j of its current observation, instead of a
+    /// built-in predictor (`predictor` must then be left out).
+    #[pyo3(signature = (predictor = None, candidates = None, predicted = None))]
     fn lookahead<'py>(
         &self,
         py: Python<'py>,
-        predictor: &str,
+        predictor: Option<&str>,
         candidates: Option<&Bound<'_, PyAny>>,
+        predicted: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check()?;
-        let predictor = match predictor {
+        let (n, [_, h, d]) = (self.n(), self.human_shape());
+        let given = match predicted {
+            Some(p) if !p.is_none() => {
+                if let Some(name) = predictor {
+                    return Err(PyValueError::new_err(format!(
+                        "pass either predictor ({name:?}) or predicted, not both"
+                    )));
+                }
+                Some(finite_floats(p, "predicted", &[n, h, 2])?)
+            }
+            _ => None,
+        };
+        let predictor = match predictor.unwrap_or("constant_velocity") {
             "constant_velocity" => Predictor::ConstantVelocity,
             "static" => Predictor::Static,
             "oracle" => Predictor::Oracle,
@@ -400,22 +416,29 @@ impl PyBatchEnv {
         let a = cands
             .as_ref()
             .map_or(self.env.num_actions(), |(_, rows)| *rows);
-        let (n, [_, h, d]) = (self.n(), self.human_shape());
         let mut robot = vec![0.0; n * a * ROBOT_DIM];
         let mut reward = vec![0.0; n * a];
         let mut done = vec![false; n * a];
         let mut humans = vec![0.0; n * h * d];
         let env = &self.env;
         let cand_slice = cands.as_ref().map(|(v, _)| v.as_slice());
-        guard::run(py, "lookahead", || {
-            env.lookahead(
+        guard::run(py, "lookahead", || match &given {
+            None => env.lookahead(
                 predictor,
                 cand_slice,
                 &mut robot,
                 &mut reward,
                 &mut done,
                 &mut humans,
-            )
+            ),
+            Some(p) => env.lookahead_given(
+                p,
+                cand_slice,
+                &mut robot,
+                &mut reward,
+                &mut done,
+                &mut humans,
+            ),
         })?
         .map_err(|e| crowd_error(e, "candidates"))?;
         let out = PyDict::new(py);

@@ -13,6 +13,14 @@
 //! * `Oracle`: the true ORCA step (reference only; in partial mode this uses
 //!   velocities the robot cannot observe).
 //!
+//!
+//! `lookahead_given` takes the prediction from the caller instead (a learned
+//! predictor outside the crate): N x H x 2 next positions, row j of env k the
+//! human shown in row j of env k's *current* observation (which
+//! `shuffle_humans` permutes), used wherever a built-in predictor's ends are:
+//! the swept test, the reward and the predicted rows, whose velocity (full
+//! mode; the orientation in both modes) is (end - position) / dt.
+//!
 //! The predictors pair each human with itself by the simulator's index; the
 //! predicted rows are written in the next observation's row order (which
 //! `shuffle_humans` permutes; `observation::HumanOrder`).
@@ -34,6 +42,14 @@ pub enum Predictor {
     Oracle,
 }
 
+/// Where the humans' next positions come from.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    Builtin(Predictor),
+    /// N x H x 2 positions in the current observation's row order (checked).
+    Given(&'a [f64]),
+}
+
 impl BatchEnv {
     /// See the module docs. `candidates`: `None` = the 81 discrete actions,
     /// else A x 2 continuous commands (finite; clipped like `step_continuous`).
@@ -44,6 +60,62 @@ impl BatchEnv {
     pub fn lookahead(
         &self,
         predictor: Predictor,
+        candidates: Option<&[f64]>,
+        out_robot: &mut [f64],
+        out_reward: &mut [f64],
+        out_done: &mut [bool],
+        out_humans: &mut [f64],
+    ) -> Result<(), CrowdError> {
+        self.lookahead_from(
+            Source::Builtin(predictor),
+            candidates,
+            out_robot,
+            out_reward,
+            out_done,
+            out_humans,
+        )
+    }
+
+    /// The lookahead with the humans' next positions given by the caller:
+    /// `predicted` N·H·2 (env, row of the current observation, x/y), finite.
+    /// Candidates and outputs as in `lookahead`; the predicted rows' velocity
+    /// is (predicted − position) / time_step.
+    pub fn lookahead_given(
+        &self,
+        predicted: &[f64],
+        candidates: Option<&[f64]>,
+        out_robot: &mut [f64],
+        out_reward: &mut [f64],
+        out_done: &mut [bool],
+        out_humans: &mut [f64],
+    ) -> Result<(), CrowdError> {
+        let h = self.world.config.num_humans;
+        check_len("predicted", self.envs.len() * h * 2, predicted.len())?;
+        if let Some(i) = predicted.iter().position(|v| !v.is_finite()) {
+            return Err(CrowdError::InvalidArgument {
+                what: "predicted",
+                message: format!(
+                    "value [{}, {}, {}] = {} is not finite",
+                    i / (2 * h),
+                    (i / 2) % h,
+                    i % 2,
+                    predicted[i]
+                ),
+            });
+        }
+        self.lookahead_from(
+            Source::Given(predicted),
+            candidates,
+            out_robot,
+            out_reward,
+            out_done,
+            out_humans,
+        )
+    }
+
+    fn lookahead_from(
+        &self,
+        source: Source<'_>,
         candidates: Option<&[f64]>,
         out_robot: &mut [f64],
         out_reward: &mut [f64],
@@ -93,8 +165,8 @@ impl BatchEnv {
         let shuffle = world.config.shuffle_humans;
 
         // The lookahead of one env (the humans' prediction once, then every candidate).
-        let one = |(env, robot_rows, rewards, dones, human_rows): (
-            &crate::episode::Episode,
+        let one = |((k, env), robot_rows, rewards, dones, human_rows): (
+            (usize, &crate::episode::Episode),
             &mut [f64],
             &mut [f64],
             &mut [bool],
@@ -104,8 +176,8 @@ impl BatchEnv {
             let look = &mut *guard;
             let humans = &env.humans;
             // The humans' prediction: once per env.
-            match predictor {
-                Predictor::ConstantVelocity => {
+            match source {
+                Source::Builtin(Predictor::ConstantVelocity) => {
                     for ((v, end), (hs, prev)) in look
                         .velocities
                         .iter_mut()
@@ -117,7 +189,7 @@ impl BatchEnv {
                         *v = step / dt;
                     }
                 }
-                Predictor::Static => {
+                Source::Builtin(Predictor::Static) => {
                     for ((v, end), hs) in look
                         .velocities
                         .iter_mut()
@@ -128,7 +200,7 @@ impl BatchEnv {
                         *v = Vec2::zeros();
                     }
                 }
-                Predictor::Oracle => {
+                Source::Builtin(Predictor::Oracle) => {
                     world.human_velocities(
                         &env.robot,
                         humans,
@@ -138,6 +210,17 @@ impl BatchEnv {
                     );
                     for ((end, hs), v) in look.ends.iter_mut().zip(humans).zip(&look.velocities) {
                         *end = hs.position + v * dt;
+                    }
+                }
+                Source::Given(predicted) => {
+                    // Row j of the current observation shows human order.human(j).
+                    let order = HumanOrder::of_step(shuffle, env.seed, env.steps, h);
+                    let rows = &predicted[k * h * 2..(k + 1) * h * 2];
+                    for (j, p) in rows.chunks_exact(2).enumerate() {
+                        let i = order.human(j);
+                        let end = Vec2::new(p[0], p[1]);
+                        look.ends[i] = end;
+                        look.velocities[i] = (end - humans[i].position) / dt;
                     }
                 }
             }
@@ -168,6 +251,7 @@ impl BatchEnv {
         if self.serial() {
             self.envs
                 .iter()
+                .enumerate()
                 .zip(out_robot.chunks_mut(num_actions * ROBOT_DIM))
                 .zip(out_reward.chunks_mut(num_actions))
                 .zip(out_done.chunks_mut(num_actions))
@@ -176,7 +260,7 @@ impl BatchEnv {
         } else {
             self.pool_install(|| {
                 (
-                    self.envs.par_iter(),
+                    self.envs.par_iter().enumerate(),
                     out_robot.par_chunks_mut(num_actions * ROBOT_DIM),
                     out_reward.par_chunks_mut(num_actions),
                     out_done.par_chunks_mut(num_actions),
