@@ -124,10 +124,16 @@ class BatchEnv:
     def records_dropped(self) -> int:
         """Records dropped because the buffer was full, since construction."""
     def lookahead(
-        self, predictor: Predictor = "constant_velocity", candidates: F64 | None = None
+        self, predictor: Predictor | None = None, candidates: F64 | None = None,
+        predicted: F64 | None = None,
     ) -> dict[str, npt.NDArray]:
         """One-step lookahead of every candidate action in every env without changing state.
 
+        ``predictor``: a built-in prediction of the humans' next positions (default
+        ``constant_velocity``). ``predicted``: (N, H, 2) finite next positions from the
+        caller instead (row j of env k = the human in row j of env k's current observation;
+        ``predictor`` must then be left out); the predicted rows' velocity is
+        (predicted - position) / time_step.
         ``candidates``: (A, 2) continuous commands, or None for the discrete set (A = num_actions).
         Returns ``next_robot`` (N, A, 9), ``reward`` (N, A), ``done`` (N, A) bool and
         ``humans`` (N, H, D), the predicted next human observation. ``oracle`` runs the true

@@ -179,20 +179,24 @@ class CrowdNavVectorEnv(gymnasium.vector.VectorEnv):
     # Beyond gymnasium ----------------------------------------------------
 
     def lookahead(
-        self, predictor: str = "constant_velocity", candidates: np.ndarray | None = None
+        self, predictor: str | None = None, candidates: np.ndarray | None = None,
+        predicted: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """Simulate every candidate action one step ahead in every env, without changing state.
 
-        predictor: "constant_velocity" (humans keep the velocity estimated from the last two
-        observed frames), "static" (humans stand still) or "oracle" (the true ORCA step, which
-        uses what the robot cannot observe: a reference only).
+        predictor: "constant_velocity" (the default: humans keep the velocity estimated from
+        the last two observed frames), "static" (humans stand still) or "oracle" (the true
+        ORCA step, which uses what the robot cannot observe: a reference only).
+        predicted: (N, H, 2) the humans' next positions from the caller instead (a learned
+        predictor; row j of env k = the human in row j of env k's current observation);
+        leave ``predictor`` out then.
         candidates: None for the discrete action set, or (A, 2) continuous commands.
         Returns ``next_robot`` (N, A, 9), ``reward`` (N, A), ``done`` (N, A) bool and
         ``humans`` (N, H, D) the predicted next human observation (shared by all candidates).
         """
         if candidates is not None and not isinstance(candidates, np.ndarray):
             candidates = np.asarray(candidates, dtype=np.float64)
-        return self.sim.lookahead(predictor, candidates)
+        return self.sim.lookahead(predictor, candidates, predicted)
 
     def orca_actions(self, safety_space: float = 0.15, source: str = "finite_difference") -> np.ndarray:
         """(N, 2) continuous commands of the ORCA demonstrator for every env's robot.

@@ -32,7 +32,8 @@ _NOT_RESULT = {("train", "seed"), ("train", "torch_threads"), ("train", "sim_thr
 # The trainer's default where a run's config.toml predates the key.
 _TRAIN_DEFAULTS = {"predictor": "constant_velocity"}
 
-PREDICTOR_LABELS = {"static": "static", "constant_velocity": "const. vel.", "oracle": "oracle"}
+PREDICTOR_LABELS = {"static": "static", "constant_velocity": "const. vel.", "oracle": "oracle",
+                    "learned": "learned"}
 
 
 def run_identity(run_dir: Path, run_cfg: Mapping[str, Any], policy: str | None) -> dict[str, Any]:

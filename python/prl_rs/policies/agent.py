@@ -16,6 +16,12 @@ The agent keeps, per env, a tensor of the last ``history`` raw frames
 (robot (N, k, 9), humans (N, k, H, D)); at an episode's first frame the buffer
 is filled with copies of that frame. A candidate's state is the newest k-1
 frames plus the candidate next frame.
+
+With ``predictor = "learned"`` the agent also keeps each human's observed
+positions over the track predictor's history (``track`` (N, k, H, 2), float64,
+restarted like the frame history) and passes the predictor's next positions
+to the lookahead (``env.lookahead(predicted=...)``) in place of a built-in
+prediction.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.prl import PRL
 from prl_rs.policies.state import StateTransform
 
-PREDICTORS = ("constant_velocity", "static", "oracle")
+PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
 
 
 def split_obs(env: Any, obs: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -64,6 +70,8 @@ class ValueAgent:
       action's predicted next frame) behind the latest decision (rows of
       inactive envs are 0); None for the other policies.
     * ``env_config``: the simulator config the network was trained with.
+    * ``track_predictor``: with ``predictor = "learned"``, the
+      ``prl_rs.predict.model.TrackPredictor`` whose next positions the lookahead uses.
     """
 
     def __init__(
@@ -73,6 +81,7 @@ class ValueAgent:
         gamma: float,
         predictor: str = "constant_velocity",
         policy: str = "",
+        track_predictor: Any = None,
     ):
         if predictor not in PREDICTORS:
             raise ValueError(f"predictor must be one of {PREDICTORS}, got {predictor!r}")
@@ -86,6 +95,8 @@ class ValueAgent:
             env_config.get("observability", "partial"), env_config.get("kinematics", "holonomic")
         )
         self.history = int(network.history)
+        self.track_predictor = track_predictor
+        self.track: np.ndarray | None = None  # (N, k, H, 2) observed positions, learned only
         self.last_attention: np.ndarray | None = None
         self.robot_hist: torch.Tensor | None = None
         self.human_hist: torch.Tensor | None = None
@@ -95,6 +106,7 @@ class ValueAgent:
     def reset(self, num_envs: int) -> None:
         self.robot_hist = None
         self.human_hist = None
+        self.track = None
         self._fresh = np.ones(int(num_envs), dtype=bool)
         self.last_attention = None
 
@@ -109,6 +121,8 @@ class ValueAgent:
         if self._fresh.shape[0] != n:
             raise ValueError(f"agent was reset for {self._fresh.shape[0]} envs, got {n} rows")
         k = self.history
+        if self.predictor == "learned":
+            self._observe_track(np.asarray(humans, dtype=np.float64))
         if self.robot_hist is None:
             self.robot_hist = r[:, None].repeat(1, k, 1)
             self.human_hist = h[:, None].repeat(1, k, 1, 1)
@@ -121,11 +135,36 @@ class ValueAgent:
                 self.human_hist[fresh] = h[fresh][:, None]
         self._fresh[:] = False
 
+    def _observe_track(self, humans: np.ndarray) -> None:
+        """Append the observed positions (N, H, 2) to the track history (fresh envs restart)."""
+        if self.track_predictor is None:
+            raise ValueError("predictor 'learned' needs a track predictor (agent.track_predictor)")
+        pos = humans[..., :2]
+        k = self.track_predictor.history
+        if self.track is None:
+            self.track = np.repeat(pos[:, None], k, axis=1)
+        else:
+            self.track = np.concatenate([self.track[:, 1:], pos[:, None]], axis=1)
+            self.track[self._fresh] = pos[self._fresh][:, None]
+        self._radius = humans[..., -1]
+
+    def predicted_positions(self) -> np.ndarray:
+        """(N, H, 2) the track predictor's next position of each human (current row order)."""
+        if self.track is None:
+            raise ValueError("no observation yet: call act (or observe) first")
+        tracks = self.track.transpose(0, 2, 1, 3)  # (N, H, k, 2)
+        return np.ascontiguousarray(self.track_predictor.predict_next(tracks, self._radius))
+
+    def _lookahead(self, env: Any) -> dict:
+        if self.predictor == "learned":
+            return env.lookahead(predicted=self.predicted_positions())
+        return env.lookahead(self.predictor)
+
     # ---- action choice ---------------------------------------------------
     @torch.no_grad()
     def q_values(self, env: Any, rows: np.ndarray) -> tuple[torch.Tensor, dict]:
         """Lookahead values (len(rows), A) for the given env rows (history already observed)."""
-        look = env.lookahead(self.predictor)
+        look = self._lookahead(env)
         idx = torch.as_tensor(rows, dtype=torch.long)
         next_robot = torch.as_tensor(look["next_robot"], dtype=torch.float32)[idx]
         reward = torch.as_tensor(look["reward"], dtype=torch.float32)[idx]

@@ -21,7 +21,8 @@ def load_agent(run_dir: str | Path, predictor: str | None = None) -> ValueAgent:
     env), ``last_attention`` ((N, k) frame weights for P-RL, else None),
     ``env_config`` (the simulator config used in training: build the test
     envs with the same observability, kinematics and time step), ``policy``.
-    ``predictor`` overrides the lookahead predictor the run was trained with.
+    ``predictor`` overrides the lookahead predictor the run was trained with
+    (``"learned"`` only for a run that holds a learned predictor).
     """
     path = Path(run_dir)
     if path.is_dir():
@@ -34,5 +35,12 @@ def load_agent(run_dir: str | Path, predictor: str | None = None) -> ValueAgent:
     network = make_network(payload["policy"], payload["network"])
     network.load_state_dict(payload["state_dict"])
     network.eval()
-    return ValueAgent(network, payload["env"], payload["gamma"],
-                      predictor or payload["predictor"], payload["policy"])
+    predictor = predictor or payload["predictor"]
+    track = payload.get("track_predictor")
+    if predictor == "learned" and track is None:
+        raise ValueError(f"{path} holds no learned predictor (it was trained with "
+                         f"rl.predictor = {payload['predictor']!r})")
+    from prl_rs.predict.model import from_payload
+
+    return ValueAgent(network, payload["env"], payload["gamma"], predictor, payload["policy"],
+                      from_payload(track, f"{path}: track_predictor") if track else None)
