@@ -106,6 +106,19 @@ DEFAULTS: dict[str, Any] = {
         "attention_dims": [100, 100, 1],
         "decision_dims": [150, 100, 100, 1],
     },
+    # Ours: the learned track predictor of rl.predictor = "learned" (docs/design.md,
+    # "A learned predictor"), fitted to the imitation demonstrations' observed frames
+    # after they are recorded (or read from `path`, a file of python -m prl_rs.predict).
+    # Written to a run's config.toml only with rl.predictor = "learned".
+    "predictor": {
+        "history": 4,  # frames of each human's track (P-RL's history)
+        "hidden_dims": [64, 64],
+        "epochs": 10,
+        "lr": 0.001,  # Adam
+        "batch_size": 256,
+        "heldout": 0.1,  # fraction of the demonstrations (the last ones) kept out of the fit
+        "path": "",  # a trained predictor file instead of fitting one
+    },
 }
 
 # Settings that only steer a run, not its result: they may differ on --resume.
@@ -113,7 +126,7 @@ RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_ev
                "il.checkpoint_every_epochs"}
 
 SHIPPED = ("paper", "quick", "crowdnav")
-PREDICTORS = ("constant_velocity", "static", "oracle")
+PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
 BELIEF_CELLS = ("gru", "lstm")  # prl_rs.policies.belief.CELLS (not imported: it needs torch)
 
 
@@ -225,6 +238,7 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["rl"]["predictor"] not in PREDICTORS:
         got = cfg["rl"]["predictor"]
         raise ValueError(f"rl.predictor must be one of {PREDICTORS}, got {got!r}")
+    check_predictor(cfg)
     if cfg["belief"]["cell"] not in BELIEF_CELLS:
         got = cfg["belief"]["cell"]
         raise ValueError(f"belief.cell must be one of {BELIEF_CELLS}, got {got!r}")
@@ -235,6 +249,45 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ValueError("train.bootstrap_on_timeout = true needs rl.replay_timeouts = true "
                          "(under CrowdNav's rule no timeout reaches the replay memory)")
     check_seed_ranges(cfg)
+
+
+def check_predictor(cfg: dict[str, Any]) -> None:
+    """The [predictor] table: used only by rl.predictor = "learned", which needs either
+    demonstrations to fit it to or a predictor file."""
+    pc, defaults = cfg["predictor"], DEFAULTS["predictor"]
+    if cfg["rl"]["predictor"] != "learned":
+        changed = [f"predictor.{k}" for k in defaults if pc[k] != defaults[k]]
+        if changed:
+            raise ValueError(f"{', '.join(changed)}: the [predictor] table is used only with "
+                             f"rl.predictor = 'learned', got {cfg['rl']['predictor']!r}")
+        return
+    if pc["history"] < 2:
+        raise ValueError(f"predictor.history must be >= 2 (a track needs two frames), "
+                         f"got {pc['history']!r}")
+    if not pc["hidden_dims"] or min(pc["hidden_dims"]) < 1:
+        raise ValueError(f"predictor.hidden_dims must be a non-empty list of widths >= 1, "
+                         f"got {pc['hidden_dims']!r}")
+    for key in ("epochs", "lr", "batch_size"):
+        if not pc[key] > 0:
+            raise ValueError(f"predictor.{key} must be > 0, got {pc[key]!r}")
+    if not 0.0 <= pc["heldout"] < 1.0:
+        raise ValueError(f"predictor.heldout must be in [0, 1), got {pc['heldout']!r}")
+    if pc["path"]:
+        if not Path(pc["path"]).is_file():
+            raise ValueError(f"predictor.path: {pc['path']!r} is not a file "
+                             "(train one with python -m prl_rs.predict)")
+    elif cfg["il"]["episodes"] < 1:
+        raise ValueError("rl.predictor = 'learned' is fitted to the imitation demonstrations: "
+                         "il.episodes must be >= 1, or give predictor.path")
+
+
+def stored(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The config as a run's config.toml holds it: without the [predictor] table unless
+    rl.predictor = "learned", so that every other run's config (and identity digest)
+    reads as it did before the table existed."""
+    if cfg.get("rl", {}).get("predictor") == "learned":
+        return cfg
+    return {t: v for t, v in cfg.items() if t != "predictor"}
 
 
 def seed_ranges(cfg: dict[str, Any]) -> dict[str, range]:

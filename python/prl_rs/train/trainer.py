@@ -4,7 +4,9 @@ Phases (docs/design.md, "Training protocol"):
 
 1. Imitation: ``il.episodes`` demonstrations by the ORCA robot, in rounds of
    ``il.parallel_envs`` envs; success and collision episodes are kept, with
-   discounted returns as value targets; ``il.epochs`` epochs of SGD over them.
+   discounted returns as value targets; with ``rl.predictor = "learned"`` the
+   track predictor is fitted to every demonstration's observed human frames
+   (or read from ``predictor.path``); ``il.epochs`` epochs of SGD over them.
 2. RL: rounds of ``train.parallel_envs`` episodes started together with the
    next training seeds and stepped until all have ended with the
    epsilon-greedy lookahead agent; success and collision episodes go to the
@@ -48,8 +50,11 @@ from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.loading import MODEL_FORMAT  # model.pt is read there
 from prl_rs.policies.networks import make_network
 from prl_rs.policies.state import StateTransform, transform_canonical
+from prl_rs.predict import data as predict_data
+from prl_rs.predict import fit as predict_fit
+from prl_rs.predict import model as predict_model
 from prl_rs.train import faults, rollout
-from prl_rs.train.config import RUN_CONTROL, differences, read_toml
+from prl_rs.train.config import RUN_CONTROL, differences, read_toml, stored
 from prl_rs.train.identity import record_run_info
 from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.parallel_grad import ParallelGrad
@@ -169,6 +174,8 @@ class Trainer:
         self.phase = "il"  # "il" until imitation is done, then "rl", then "done"
         self.il_demos_done = False
         self.il_epochs = 0
+        # rl.predictor = "learned": fitted after the demonstrations (payload of prl_rs.predict)
+        self.track_predictor: dict | None = None
         self.rl_episodes = 0
         self.rounds = 0
         self.elapsed = 0.0
@@ -178,6 +185,8 @@ class Trainer:
         self.log = RunLog(self.run_dir, log_rows)
         self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
                                 self.cfg["rl"]["predictor"], policy)
+        if self.track_predictor is not None:
+            self.agent.track_predictor = predict_model.from_payload(self.track_predictor)
         self._write_config()
         self.run_info = record_run_info(self.run_dir, self.resumed)
         self.warnings = hidden_state_warnings(self.cfg)
@@ -187,7 +196,7 @@ class Trainer:
 
     # ---- config, checkpoint -------------------------------------------
     def _write_config(self) -> None:
-        out = {"policy": {"name": self.policy}, **self.cfg}
+        out = {"policy": {"name": self.policy}, **stored(self.cfg)}
         with open(self.run_dir / "config.toml", "wb") as f:
             tomli_w.dump(out, f)
 
@@ -201,7 +210,7 @@ class Trainer:
             raise ValueError(
                 f"--resume: the run dir holds policy {saved_policy!r}, not {self.policy!r}"
             )
-        diff = differences(saved, self.cfg, RUN_CONTROL)
+        diff = differences(saved, stored(self.cfg), RUN_CONTROL)
         if diff:
             raise ValueError(f"--resume: config differs from the run's config.toml in {diff}")
 
@@ -216,6 +225,7 @@ class Trainer:
             "phase": self.phase,
             "il_demos_done": self.il_demos_done,
             "il_epochs": self.il_epochs,
+            "track_predictor": self.track_predictor,
             "model": self.model.state_dict(),
             "target": self.target.state_dict(),
             "optimizer": self.optimizer.state_dict(),
@@ -237,6 +247,7 @@ class Trainer:
         self.phase = state["phase"]
         self.il_demos_done = state.get("il_demos_done", self.phase != "il")
         self.il_epochs = state.get("il_epochs", self.cfg["il"]["epochs"] if self.phase != "il" else 0)
+        self.track_predictor = state.get("track_predictor")
         self.model.load_state_dict(state["model"])
         self.target.load_state_dict(state["target"])
         self.optimizer = self._optimizer("il" if self.phase == "il" else "rl")
@@ -251,7 +262,7 @@ class Trainer:
         return state["log_rows"]
 
     def save_model(self) -> None:
-        payload = model_payload(self.policy, self.model, self.cfg)
+        payload = model_payload(self.policy, self.model, self.cfg, self.track_predictor)
         payload["git_commit"] = self.run_info["git_commit"]
         _atomic_save(payload, self.run_dir / "model.pt")
 
@@ -324,7 +335,9 @@ class Trainer:
     def imitation(self, display: Display) -> None:
         ic = self.cfg["il"]
         if not self.il_demos_done:
-            self._demonstrations(display)
+            samples = self._demonstrations(display)
+            if self.cfg["rl"]["predictor"] == "learned":
+                self._track_predictor(samples, display)
             self.il_demos_done = True
             self.checkpoint()
         display.task("imitation epochs", ic["epochs"], self.il_epochs)
@@ -349,10 +362,16 @@ class Trainer:
         self.optimizer = self._optimizer("rl")
         self.target.load_state_dict(self.model.state_dict())
 
-    def _demonstrations(self, display: Display) -> None:
-        """ORCA-robot episodes; success and collision ones go to the memory with fixed targets."""
-        ic, tc = self.cfg["il"], self.cfg["train"]
+    def _demonstrations(self, display: Display) -> tuple[list, list]:
+        """ORCA-robot episodes; success and collision ones go to the memory with fixed targets.
+        With rl.predictor = "learned" (and no predictor.path), returns the track samples of
+        every demonstration (observed frames), split into (fit, held out) by episode: the
+        last predictor.heldout of them are held out."""
+        ic, tc, pc = self.cfg["il"], self.cfg["train"], self.cfg["predictor"]
         total = ic["episodes"]
+        collect = self.cfg["rl"]["predictor"] == "learned" and not pc["path"]
+        fit_episodes = total - round(pc["heldout"] * total)
+        samples: tuple[list, list] = ([], [])
         display.task("imitation demos", total)
         done = 0
         while done < total:
@@ -369,11 +388,46 @@ class Trainer:
             keep = np.isin(rnd.events, (rollout.SUCCESS, rollout.COLLISION))
             tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step, keep)
             self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts, tr.values)
+            if collect:
+                first = range(min(n, max(fit_episodes - done, 0)))
+                samples[0].append(predict_data.round_samples(rnd, self.human_dim,
+                                                             pc["history"], first))
+                samples[1].append(predict_data.round_samples(rnd, self.human_dim,
+                                                             pc["history"], range(len(first), n)))
             done += n
             stats = rollout.round_stats(rnd, self.gamma, self.time_step)
             self.log.write(self._stats_row("il", done, stats, float("nan"), 0.0, t_roll))
             display.update("imitation demos", n, stats)
             faults.reached("demo_round")
+        return samples
+
+    def _track_predictor(self, samples: tuple[list, list], display: Display) -> None:
+        """The learned predictor: read from predictor.path, or fitted (seed train.seed) to the
+        demonstrations' tracks; its one-step errors on the held-out demonstrations beside
+        constant velocity's and static's go to predictor.json (and the payload)."""
+        pc = self.cfg["predictor"]
+        if pc["path"]:
+            model, data = predict_model.load(pc["path"])
+            self.track_predictor = predict_model.payload(model, data.get("errors"))
+        else:
+            k = pc["history"]
+            fit_set = predict_data.concat(samples[0], k)
+            held = predict_data.concat(samples[1], k)
+            settings = {"history": k, "hidden_dims": pc["hidden_dims"],
+                        "time_step": self.time_step}
+            model, losses = predict_fit.fit(fit_set, settings, pc["epochs"], pc["lr"],
+                                            pc["batch_size"], self.cfg["train"]["seed"])
+            errs = {"fit_samples": len(fit_set), "losses": losses,
+                    "heldout": predict_fit.errors(model, held)}
+            self.track_predictor = predict_model.payload(model, errs)
+            with open(self.run_dir / "predictor.json", "w") as f:
+                json.dump(errs, f, indent=1)
+            e = errs["heldout"]
+            if e["samples"]:
+                display.log(f"track predictor: held-out error {e['learned']['mean']:.4f} m "
+                            f"(constant velocity {e['constant_velocity']['mean']:.4f} m, "
+                            f"static {e['static']['mean']:.4f} m; {e['samples']} samples)")
+        self.agent.track_predictor = predict_model.from_payload(self.track_predictor)
 
     def _rl_round(self) -> tuple[dict, float, float, float, float]:
         rc, tc = self.cfg["rl"], self.cfg["train"]
@@ -486,9 +540,11 @@ class Trainer:
                 self.grad.close()
 
 
-def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any]) -> dict:
-    """What model.pt holds: enough to rebuild the agent without the run dir."""
-    return {
+def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any],
+                  track_predictor: dict | None = None) -> dict:
+    """What model.pt holds: enough to rebuild the agent without the run dir
+    (``track_predictor``, the learned predictor's payload, with rl.predictor = "learned")."""
+    out = {
         "format": MODEL_FORMAT,
         "policy": policy,
         "network": cfg[policy],
@@ -497,6 +553,9 @@ def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any]) -> dict
         "gamma": cfg["train"]["gamma"],
         "predictor": cfg["rl"]["predictor"],
     }
+    if track_predictor is not None:
+        out["track_predictor"] = track_predictor
+    return out
 
 
 def evaluate_agent(agent: ValueAgent, env_cfg: dict, seeds: np.ndarray, gamma: float,
