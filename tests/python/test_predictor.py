@@ -313,3 +313,25 @@ def test_a_run_without_a_learned_predictor_cannot_plan_with_one(tmp_path):
     assert Trainer("sarl", cfg, tmp_path).run() == "done"
     with pytest.raises(ValueError, match="holds no learned predictor"):
         load_agent(tmp_path, predictor="learned")
+
+
+def test_belief_sweep_ablates_the_learned_predictor():
+    from prl_rs.sweep.spec import load
+
+    sweep = load("belief")
+    learned = [t for t in sweep.trials if t.predictor == "learned"]
+    assert {t.policy for t in learned} == {"belief"} and {t.seed for t in learned} == {0, 1, 2}
+    assert {t.id for t in learned} == {f"belief-learned-partial-seed{s}" for s in (0, 1, 2)}
+    assert len(sweep.trials) == 39
+
+
+def test_fitting_the_predictor_leaves_the_rest_of_the_run_unchanged(tmp_path):
+    # The fit draws from its own streams: after imitation, the value network of a run with
+    # the learned predictor is that of the same run with constant velocity, bit for bit.
+    sets = [s for s in RUN if not s.startswith(("rl.predictor", "predictor."))]
+    sets = [*sets, "rl.episodes=0"]
+    Trainer("sarl", tiny(*sets), tmp_path / "cv").run()
+    Trainer("sarl", tiny(*sets, "rl.predictor=learned"), tmp_path / "learned").run()
+    a = torch.load(tmp_path / "cv" / "model.pt", weights_only=False)["state_dict"]
+    b = torch.load(tmp_path / "learned" / "model.pt", weights_only=False)["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)

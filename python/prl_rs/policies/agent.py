@@ -97,6 +97,7 @@ class ValueAgent:
         self.history = int(network.history)
         self.track_predictor = track_predictor
         self.track: np.ndarray | None = None  # (N, k, H, 2) observed positions, learned only
+        self._radius: np.ndarray | None = None  # (N, H) observed radii of the newest frame
         self.last_attention: np.ndarray | None = None
         self.robot_hist: torch.Tensor | None = None
         self.human_hist: torch.Tensor | None = None
