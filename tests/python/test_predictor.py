@@ -4,6 +4,10 @@ that uses it, resumes bit for bit and evaluates."""
 
 import csv
 import json
+import os
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -335,3 +339,33 @@ def test_fitting_the_predictor_leaves_the_rest_of_the_run_unchanged(tmp_path):
     a = torch.load(tmp_path / "cv" / "model.pt", weights_only=False)["state_dict"]
     b = torch.load(tmp_path / "learned" / "model.pt", weights_only=False)["state_dict"]
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_sigkill_before_and_after_the_fit_then_resume_gives_the_uninterrupted_run(tmp_path):
+    # Real SIGKILLs of `python -m prl_rs.train` (tests/python/test_crash.py): during the
+    # demonstrations (the fit is redone), in an imitation epoch and after an RL rollout
+    # (the checkpoint's predictor is used).
+    def train(out, kill_at=None):
+        cmd = [sys.executable, "-m", "prl_rs.train", "--policy", "sarl", "--config", "quick",
+               "--out", str(out), "--resume", "--no-progress"]
+        for item in BASE + RUN:
+            cmd += ["--set", item]
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}
+        env.pop(faults.ENV_VAR, None)
+        if kill_at:
+            env[faults.ENV_VAR] = kill_at
+        return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+
+    ref, crashed = tmp_path / "ref", tmp_path / "crashed"
+    assert train(ref).returncode == 0
+    for point in ("demo_round:2", "il_epoch:1", "rl_rollout:2"):
+        killed = train(crashed, point)
+        assert killed.returncode == -signal.SIGKILL, (point, killed.stderr)
+    resumed = train(crashed)
+    assert resumed.returncode == 0, resumed.stderr
+    a = torch.load(ref / "model.pt", weights_only=False)
+    b = torch.load(crashed / "model.pt", weights_only=False)
+    for sa, sb in ((a["state_dict"], b["state_dict"]),
+                   (a["track_predictor"]["state_dict"], b["track_predictor"]["state_dict"])):
+        assert sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert read_log(ref) == read_log(crashed)

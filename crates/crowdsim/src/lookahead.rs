@@ -42,6 +42,16 @@ pub enum Predictor {
     Oracle,
 }
 
+/// One env's part of the lookahead: (index, episode) and its output rows
+/// (robot, reward, done, predicted humans).
+type EnvRows<'a> = (
+    (usize, &'a crate::episode::Episode),
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [bool],
+    &'a mut [f64],
+);
+
 /// Where the humans' next positions come from.
 #[derive(Clone, Copy)]
 enum Source<'a> {
@@ -165,13 +175,7 @@ impl BatchEnv {
         let shuffle = world.config.shuffle_humans;
 
         // The lookahead of one env (the humans' prediction once, then every candidate).
-        let one = |((k, env), robot_rows, rewards, dones, human_rows): (
-            (usize, &crate::episode::Episode),
-            &mut [f64],
-            &mut [f64],
-            &mut [bool],
-            &mut [f64],
-        )| {
+        let one = |((k, env), robot_rows, rewards, dones, human_rows): EnvRows<'_>| {
             let mut guard = env.look.lock().unwrap_or_else(|p| p.into_inner());
             let look = &mut *guard;
             let humans = &env.humans;
