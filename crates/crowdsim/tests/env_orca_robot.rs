@@ -43,13 +43,19 @@ fn counts(records: &[EpisodeRecord]) -> (usize, usize, usize, f64) {
         count(Event::Timeout),
         mean,
     );
-    println!("success {} collision {} timeout {} mean time {:.3} s", c.0, c.1, c.2, c.3);
+    println!(
+        "success {} collision {} timeout {} mean time {:.3} s",
+        c.0, c.1, c.2, c.3
+    );
     c
 }
 
 #[test]
 fn orca_robot_invisible_circle_crossing_matches_crowdnav() {
-    let (s, c, t, time) = counts(&run_orca_robot(EnvConfig::default(), VelocitySource::Oracle));
+    let (s, c, t, time) = counts(&run_orca_robot(
+        EnvConfig::default(),
+        VelocitySource::Oracle,
+    ));
     assert_eq!((s, c, t), (211, 287, 2));
     assert!((time - 10.86).abs() < 0.05, "mean navigation time {time}");
 }
