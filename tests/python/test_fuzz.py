@@ -573,3 +573,23 @@ def test_non_finite_env_value_through_json_names_the_field():
     # Python's json writes Infinity, which JSON lacks: the error names the key anyway.
     with pytest.raises(ValueError, match="circle_radius"):
         _crowdsim.normalize_config(json.dumps({"circle_radius": math.inf}))
+
+
+# Found by the long profile (2026-12-15, 1.08M cases): vertices 1e-225 apart, whose edge
+# length underflows, gave NaN agent positions in prl_rs.rvo2 (as in RVO2). Now refused.
+UNDERFLOWING_POLYGON = [(0.0, -1.0), (0.0, -1.9446459605326587e-225),
+                        (-1.951897644830838e-292, 0.0)]
+
+
+def test_obstacle_edge_whose_length_underflows_is_refused():
+    sim = rvo2.PyRVOSimulator(1.0, 0.0, 0, 1.0, 1.0, 1.0, 1.0)
+    sim.addAgent((1.0, 0.0))
+    with pytest.raises(ValueError, match="too close to the next vertex"):
+        sim.addObstacle(UNDERFLOWING_POLYGON)
+    sim.processObstacles()
+    for _ in range(3):
+        sim.setAgentPrefVelocity(0, (-1.0, 1.0))
+        sim.doStep()
+    assert all(map(math.isfinite, sim.getAgentPosition(0) + sim.getAgentVelocity(0)))
+    with pytest.raises(ValueError, match=r"obstacles\[0\].*too close"):
+        _crowdsim.normalize_config(json.dumps({"obstacles": [[list(v) for v in UNDERFLOWING_POLYGON]]}))

@@ -491,6 +491,13 @@ impl EnvConfig {
                 if a == b {
                     return Err(err(field, format!("vertices {j} and the next coincide")));
                 }
+                // (an edge whose squared length underflows cannot be normalised)
+                if (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) == 0.0 {
+                    return Err(err(
+                        field,
+                        format!("vertices {j} and the next are too close (edge length underflows)"),
+                    ));
+                }
             }
             if poly.len() >= 3 && signed_area2(poly) <= 0.0 {
                 return Err(err(

@@ -123,6 +123,13 @@ impl Obstacles {
                     "vertex {i} repeats the next vertex (zero-length edge)"
                 )));
             }
+            // RVO2 divides each edge by its length: one whose squared length
+            // underflows to 0 (vertices about 1e-160 apart) gives NaN velocities.
+            if (polygon[(i + 1) % n] - p).norm_squared() == 0.0 {
+                return Err(OrcaError::InvalidObstacle(format!(
+                    "vertex {i} is too close to the next vertex (its edge's length underflows)"
+                )));
+            }
         }
         let first = self.vertices.len();
         for i in 0..n {
