@@ -37,8 +37,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=None, help="fit seed (default train.seed)")
     p.add_argument("--episodes", type=int, default=None,
                    help="training episodes (default il.episodes)")
-    p.add_argument("--heldout-seed-start", type=int, default=1000)
-    p.add_argument("--heldout-episodes", type=int, default=500)
+    p.add_argument("--heldout-seed-start", type=int, default=1000,
+                   help="first seed of the held-out episodes (default 1000: the test cases)")
+    p.add_argument("--heldout-episodes", type=int, default=500,
+                   help="number of held-out episodes (default 500)")
     p.add_argument("--robot", choices=("orca", "random"), default="orca",
                    help="the robot of the rollouts (humans ignore it unless env.robot_visible)")
     p.add_argument("--threads", type=int, default=1, help="torch and simulator threads")
