@@ -208,6 +208,11 @@ def test_amend_changes_only_unstarted_trials(tmp_path):
     dropped = amended.replace('["prl", "sarl"]', '["sarl"]')
     with pytest.raises(ValueError, match="started trials prl-static-partial-seed0"):
         _record_or_check(load(write_sweep(tmp_path, dropped, "b.toml")), out, amend=True)
+    # an added trial whose dir is already there (left by another sweep) is not "not started"
+    (out / "trials" / "lstm_rl-static-partial-seed0").mkdir()
+    added = amended.replace('["prl", "sarl"]', '["prl", "sarl", "lstm_rl"]')
+    with pytest.raises(ValueError, match="started trials lstm_rl-static-partial-seed0"):
+        _record_or_check(load(write_sweep(tmp_path, added, "d.toml")), out, amend=True)
     evals = amended.replace('test = ["--cases", "4"]', 'test = ["--cases", "5"]')
     with pytest.raises(ValueError, match="eval"):
         _record_or_check(load(write_sweep(tmp_path, evals, "c.toml")), out, amend=True)

@@ -330,9 +330,10 @@ def _trial(config, policy, predictor, obs, seed, shared, own, build_config, reso
 
 
 def touched_trials(stored: dict[str, Any], new: dict[str, Any]) -> list[str]:
-    """Ids of the trials a re-read sweep file removes or changes."""
+    """Ids of the trials a re-read sweep file removes, changes or adds."""
     old_t, new_t = stored.get("trials", {}), new["trials"]
-    return [t for t in old_t if t not in new_t or old_t[t] != new_t[t]]
+    return [t for t in old_t if t not in new_t or old_t[t] != new_t[t]] + [
+        t for t in new_t if t not in old_t]
 
 
 def differences(stored: dict[str, Any], new: dict[str, Any]) -> list[str]:
