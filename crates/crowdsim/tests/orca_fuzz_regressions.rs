@@ -44,7 +44,8 @@ fn obstacle_edge_whose_length_underflows_is_refused_not_nan() {
     assert!(err.to_string().contains("vertex 1 is too close"), "{err}");
     sim.process_obstacles();
     for _ in 0..3 {
-        sim.set_agent_pref_velocity(a, Vec2::new(-1.0, 1.0)).unwrap();
+        sim.set_agent_pref_velocity(a, Vec2::new(-1.0, 1.0))
+            .unwrap();
         sim.do_step();
     }
     let p = sim.agent_position(a).unwrap();
