@@ -168,15 +168,10 @@ def test_greedy_action_is_the_argmax_and_epsilon_explores(tmp_path):
     assert np.array_equal(mixed[::2], explored[::2])
 
 
-def test_agent_scores_the_states_it_learns_from(tmp_path, monkeypatch):
-    # With the oracle predictor the candidate of the chosen action is the true next
-    # frame, so the state the agent scored for it (its k - 1 newest frames + that
-    # frame) must be the next state the replay stores for the transition.
-    cfg = tiny("rl.predictor=oracle", "il.episodes=0", "rl.episodes=2", "train.parallel_envs=2",
-               "rl.updates_per_episode=0", "rl.epsilon_start=0.0", "rl.epsilon_end=0.0",
-               "env.time_limit=6.0", "rl.replay_timeouts=true")
-    tr = Trainer("prl", cfg, tmp_path)
-    scored = {0: [], 1: []}  # per env: the features of the chosen candidate's state
+def chosen_candidate_states(tr, monkeypatch):
+    """Spy on the agent: per env, the features of the state it scored for each move it
+    made (its k - 1 newest frames + the chosen candidate's frame)."""
+    scored = {0: [], 1: []}
     net = tr.model
     real = net.value_candidates
     calls = []
@@ -193,18 +188,76 @@ def test_agent_scores_the_states_it_learns_from(tmp_path, monkeypatch):
         actions = real_act(env, obs, **kw)
         hist, cand = calls[-1]
         for row, i in enumerate(active):
-            chosen = torch.cat([hist[row], cand[row, actions[i]][None]])
-            scored[int(i)].append(chosen)
+            scored[int(i)].append(torch.cat([hist[row], cand[row, actions[i]][None]]))
         return actions
 
     monkeypatch.setattr(tr.agent, "act", act)
+    return scored
+
+
+AGREEMENT_RUN = ("il.episodes=0", "rl.episodes=2", "train.parallel_envs=2",
+                 "rl.updates_per_episode=0", "rl.epsilon_start=0.0", "rl.epsilon_end=0.0",
+                 "env.time_limit=6.0", "rl.replay_timeouts=true")
+
+
+@pytest.mark.parametrize(("policy", "sets"), [
+    # The oracle candidate of the chosen action is the true next frame.
+    ("prl", ["rl.predictor=oracle"]),
+    # The static candidate holds the humans as last observed: the replay's next states are
+    # that kind of state only with rl.value_states = "lookahead".
+    ("prl", ["rl.predictor=static", "rl.value_states=lookahead"]),
+    ("belief", ["rl.predictor=static", "rl.value_states=lookahead"]),
+])
+@pytest.mark.parametrize("fast", [True, False])
+def test_agent_scores_the_states_it_learns_from(tmp_path, monkeypatch, policy, sets, fast):
+    cfg = tiny(*AGREEMENT_RUN, *sets, f"train.fast_updates={str(fast).lower()}")
+    tr = Trainer(policy, cfg, tmp_path)
+    scored = chosen_candidate_states(tr, monkeypatch)
+    rounds = capture_rounds(monkeypatch)
+    tr.run()
+    (rnd,) = rounds
+    every = torch.arange(len(tr.memory))
+    stored = (tr.memory.next_state_features(every) if fast
+              else tr.features(tr.memory.next_state_frames(every)))
+    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
+    assert stored.shape == expected.shape
+    assert torch.allclose(stored, expected, atol=1e-5)
+    # The state of the entry after a move is the next state of the one before it.
+    nxt, state = stored[:-1], (tr.memory.state_features(every) if fast
+                               else tr.features(tr.memory.state_frames(every)))[1:]
+    same_episode = torch.ones(len(nxt), dtype=torch.bool)
+    same_episode[int(rnd.lengths[0]) - 1] = False
+    assert torch.allclose(nxt[same_episode], state[same_episode], atol=1e-6)
+
+
+def test_static_candidates_are_not_the_observed_next_states(tmp_path, monkeypatch):
+    # The control: CrowdNav's rule (the default) learns on observed next states, which
+    # the static candidates are not, so the agreement test above can fail.
+    tr = Trainer("prl", tiny(*AGREEMENT_RUN, "rl.predictor=static"), tmp_path)
+    scored = chosen_candidate_states(tr, monkeypatch)
     rounds = capture_rounds(monkeypatch)
     tr.run()
     (rnd,) = rounds
     stored = tr.memory.next_state_features(torch.arange(len(tr.memory)))
     expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
-    assert stored.shape == expected.shape
-    assert torch.allclose(stored, expected, atol=1e-5)
+    assert not torch.allclose(stored, expected, atol=1e-3)
+
+
+@pytest.mark.parametrize(("policy", "sets", "message"), [
+    ("prl", ["rl.value_states=lookahead"], r"rl\.value_states = 'lookahead' needs rl\.predictor"),
+    ("prl", ["rl.value_states=next"], r"rl\.value_states must be one of"),
+    ("sarl", ["rl.predictor=static", "rl.value_states=lookahead"], "history of at least 2"),
+])
+def test_value_states_are_checked(tmp_path, policy, sets, message):
+    with pytest.raises(ValueError, match=message):
+        Trainer(policy, tiny(*sets), tmp_path)
+
+
+def test_value_states_is_stored_only_when_set(tmp_path):
+    Trainer("prl", tiny("rl.predictor=static"), tmp_path / "observed")
+    Trainer("prl", tiny("rl.predictor=static", "rl.value_states=lookahead"), tmp_path / "la")
+    assert "value_states" not in (tmp_path / "observed" / "config.toml").read_text()
+    assert 'value_states = "lookahead"' in (tmp_path / "la" / "config.toml").read_text()
 
 
 # ---- seeds -----------------------------------------------------------------------

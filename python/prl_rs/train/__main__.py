@@ -12,8 +12,9 @@ EPILOG = """\
 Every setting of the config file can be overridden with --set table.key=value
 (TOML syntax for the value: --set rl.episodes=100 --set env.num_humans=1
 --set prl.encoder_dims=[64,64]). Tables: env (the simulator, docs/interfaces.md),
-train, il, rl, validation, and one per network (cadrl, lstm_rl, sarl, prl);
-see python/prl_rs/train/config.py and docs/design.md for every key.
+train, il, rl, validation, one per network (cadrl, lstm_rl, sarl, prl, belief)
+and predictor (the learned track predictor of rl.predictor="learned"); see
+python/prl_rs/train/config.py and docs/design.md for every key.
 
 The run directory receives config.toml (the resolved config), checkpoint.pt
 (written atomically at round boundaries), log.csv, tb/ (TensorBoard) and

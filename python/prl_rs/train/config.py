@@ -72,6 +72,11 @@ DEFAULTS: dict[str, Any] = {
         # collision (imitation and RL alike); true also stores timeouts (our
         # rule before 2026-12-15, kept measurable; docs/design.md).
         "replay_timeouts": False,
+        # The states the value is learned on (docs/design.md, "Learning on the lookahead's
+        # states"): "observed" (CrowdNav) learns V on observed next states and queries it
+        # on the lookahead's candidates; "lookahead" learns it on the candidate kind of
+        # state (rl.predictor = "static" only; stored in config.toml only when set).
+        "value_states": "observed",
     },
     "validation": {
         "every_episodes": 1000,
@@ -239,6 +244,7 @@ def validate(cfg: dict[str, Any]) -> None:
         got = cfg["rl"]["predictor"]
         raise ValueError(f"rl.predictor must be one of {PREDICTORS}, got {got!r}")
     check_predictor(cfg)
+    check_value_states(cfg)
     if cfg["belief"]["cell"] not in BELIEF_CELLS:
         got = cfg["belief"]["cell"]
         raise ValueError(f"belief.cell must be one of {BELIEF_CELLS}, got {got!r}")
@@ -249,6 +255,20 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ValueError("train.bootstrap_on_timeout = true needs rl.replay_timeouts = true "
                          "(under CrowdNav's rule no timeout reaches the replay memory)")
     check_seed_ranges(cfg)
+
+
+VALUE_STATES = ("observed", "lookahead")
+
+
+def check_value_states(cfg: dict[str, Any]) -> None:
+    got = cfg["rl"]["value_states"]
+    if got not in VALUE_STATES:
+        raise ValueError(f"rl.value_states must be one of {VALUE_STATES}, got {got!r}")
+    if got == "lookahead" and cfg["rl"]["predictor"] != "static":
+        # Only the static candidate (the robot's next state, the humans as last observed)
+        # can be rebuilt exactly from the replay's frames.
+        raise ValueError("rl.value_states = 'lookahead' needs rl.predictor = 'static', got "
+                         f"{cfg['rl']['predictor']!r}")
 
 
 def check_predictor(cfg: dict[str, Any]) -> None:
@@ -283,11 +303,14 @@ def check_predictor(cfg: dict[str, Any]) -> None:
 
 def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     """The config as a run's config.toml holds it: without the [predictor] table unless
-    rl.predictor = "learned", so that every other run's config (and identity digest)
-    reads as it did before the table existed."""
-    if cfg.get("rl", {}).get("predictor") == "learned":
-        return cfg
-    return {t: v for t, v in cfg.items() if t != "predictor"}
+    rl.predictor = "learned" and without rl.value_states unless "lookahead", so that
+    every other run's config (and identity digest) reads as it did before they existed."""
+    out = dict(cfg)
+    if out.get("rl", {}).get("value_states") == "observed":
+        out["rl"] = {k: v for k, v in out["rl"].items() if k != "value_states"}
+    if out.get("rl", {}).get("predictor") != "learned":
+        out.pop("predictor", None)
+    return out
 
 
 def seed_ranges(cfg: dict[str, Any]) -> dict[str, range]:

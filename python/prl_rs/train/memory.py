@@ -13,6 +13,13 @@ once when the entry is pushed: the transform of a frame depends on that frame
 alone, so a gradient step can gather the features of a batch instead of
 recomputing them for the state and again for the next state. The cache is
 derived data: it is rebuilt from the frames on load, never saved.
+
+With ``lookahead_states`` (``rl.value_states = "lookahead"``, static predictor)
+the states an entry yields are the kind the static lookahead scores: in the
+newest frame of the state and of the next state, the robot part is that
+frame's and the human part is the frame before's (the humans as last observed
+when the robot chose the move). The raw frames stored are the same; only the
+views (and the feature cache: k + 2 frames) change.
 """
 
 from __future__ import annotations
@@ -23,13 +30,27 @@ import numpy as np
 import torch
 
 RAW_KEYS = ("states", "next_frames", "rewards", "discounts", "fixed_values", "is_fixed")
+ROBOT_DIM = 9  # a frame's robot part; the humans follow
+
+
+def _humans_of_previous(frames: torch.Tensor, newest: int, previous: int) -> torch.Tensor:
+    """frames (B, j, F) with frame ``newest``'s human part replaced by frame ``previous``'s."""
+    out = frames.clone()
+    out[:, newest, ROBOT_DIM:] = frames[:, previous, ROBOT_DIM:]
+    return out
 
 
 class ReplayMemory:
     def __init__(self, capacity: int, history: int, frame_dim: int,
-                 featurize: Callable[[torch.Tensor], torch.Tensor] | None = None):
+                 featurize: Callable[[torch.Tensor], torch.Tensor] | None = None,
+                 lookahead_states: bool = False):
         self.capacity = int(capacity)
         self.history = int(history)
+        if lookahead_states and self.history < 2:
+            # The state's newest frame would need the humans of a frame it does not hold.
+            raise ValueError("rl.value_states = 'lookahead' needs a policy with a history of "
+                             f"at least 2 frames (prl, belief), got {self.history}")
+        self.lookahead_states = bool(lookahead_states)
         self.states = torch.zeros(self.capacity, history, frame_dim)
         self.next_frames = torch.zeros(self.capacity, frame_dim)
         self.rewards = torch.zeros(self.capacity)
@@ -74,6 +95,8 @@ class ReplayMemory:
         if self.featurize is None:
             return
         frames = torch.cat([self.states[idx], self.next_frames[idx, None]], dim=1)
+        if self.lookahead_states:  # [g_0 .. g_{k-2}, state's newest, g_{k-1}, next's newest]
+            frames = torch.cat([self.state_view(frames), self.next_view(frames)[:, -2:]], dim=1)
         feats = self.featurize(frames)
         if self.features is None:
             self.features = torch.zeros(self.capacity, *feats.shape[1:])
@@ -88,12 +111,36 @@ class ReplayMemory:
         return torch.as_tensor(rng.integers(0, self.size, size=(steps, batch_size)),
                                dtype=torch.long)
 
+    def state_view(self, frames: torch.Tensor) -> torch.Tensor:
+        """The state (B, k, F) of an entry's k + 1 frames (B, k + 1, F)."""
+        k = self.history
+        if self.lookahead_states:
+            return _humans_of_previous(frames[:, :k], k - 1, k - 2)
+        return frames[:, :k]
+
+    def next_view(self, frames: torch.Tensor) -> torch.Tensor:
+        """The next state (B, k, F) of an entry's k + 1 frames (B, k + 1, F)."""
+        if self.lookahead_states:
+            return _humans_of_previous(frames[:, 1:], self.history - 1, self.history - 2)
+        return frames[:, 1:]
+
+    def state_frames(self, idx: torch.Tensor) -> torch.Tensor:
+        """Raw frames (B, k, F) of the states at idx."""
+        return self.state_view(torch.cat([self.states[idx], self.next_frames[idx, None]], 1))
+
+    def next_state_frames(self, idx: torch.Tensor) -> torch.Tensor:
+        """Raw frames (B, k, F) of the next states at idx."""
+        return self.next_view(torch.cat([self.states[idx], self.next_frames[idx, None]], 1))
+
     def state_features(self, idx: torch.Tensor) -> torch.Tensor:
         """Cached features (B, k, H, 13) of the states at idx."""
         return self.features[idx, : self.history]
 
     def next_state_features(self, idx: torch.Tensor) -> torch.Tensor:
         """Cached features (B, k, H, 13) of the next states at idx."""
+        if self.lookahead_states:
+            k = self.history
+            return torch.cat([self.features[idx, 1 : k - 1], self.features[idx, k:]], dim=1)
         return self.features[idx, 1:]
 
     def state_dict(self) -> dict:

@@ -13,7 +13,9 @@ Phases (docs/design.md, "Training protocol"):
    replay memory (CrowdNav's rule; ``rl.replay_timeouts`` adds timeouts);
    then ``rl.updates_per_episode * n`` gradient steps on random batches with
    TD targets from a target network updated every
-   ``rl.target_update_episodes`` episodes; validation every
+   ``rl.target_update_episodes`` episodes (on observed states, or with
+   ``rl.value_states = "lookahead"`` on the static candidates' kind of state,
+   ``memory.py``); validation every
    ``validation.every_episodes`` episodes.
 
 Gradient steps (``train.fast_updates``, default on): the replay memory caches
@@ -168,7 +170,8 @@ class Trainer:
         self.fast = tc["fast_updates"]
         self.grad = ParallelGrad(self.model, tc["grad_workers"]) if self.fast else None
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
-                                   self.frame_features if self.fast else None)
+                                   self.frame_features if self.fast else None,
+                                   self.cfg["rl"]["value_states"] == "lookahead")
         self.rng = np.random.default_rng(tc["seed"])
         self.optimizer = self._optimizer("il")
         self.phase = "il"  # "il" until imitation is done, then "rl", then "done"
@@ -284,9 +287,8 @@ class Trainer:
         fixed = m.is_fixed[idx]
         if bool(fixed.all()):
             return m.fixed_values[idx]
-        nxt = torch.cat([m.states[idx, 1:], m.next_frames[idx, None]], dim=1)
         with torch.no_grad():
-            v = self.target(self.features(nxt))
+            v = self.target(self.features(m.next_state_frames(idx)))
         td = m.rewards[idx] + m.discounts[idx] * v
         return torch.where(fixed, m.fixed_values[idx], td)
 
@@ -317,7 +319,7 @@ class Trainer:
             return self.grad.step(self.memory.state_features(idx), target, self.optimizer)
         else:
             target = self._targets(idx)
-            value = self.model(self.features(self.memory.states[idx]))
+            value = self.model(self.features(self.memory.state_frames(idx)))
         loss = torch.nn.functional.mse_loss(value, target)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
