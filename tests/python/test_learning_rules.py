@@ -243,10 +243,77 @@ def test_static_candidates_are_not_the_observed_next_states(tmp_path, monkeypatc
     assert not torch.allclose(stored, expected, atol=1e-3)
 
 
+@pytest.mark.parametrize("policy", ["prl", "belief", "sarl"])
+@pytest.mark.parametrize("fast", [True, False])
+def test_afterstates_are_the_candidates_the_agent_scored(tmp_path, monkeypatch, policy, fast):
+    # rl.value_states = "afterstate": an entry's state is the candidate the agent scored
+    # for its move (robot after it, humans as observed before it), its next state the one
+    # scored for the following move; SARL (k = 1) too.
+    cfg = tiny(*AGREEMENT_RUN, "rl.predictor=static", "rl.value_states=afterstate",
+               f"train.fast_updates={str(fast).lower()}")
+    tr = Trainer(policy, cfg, tmp_path)
+    scored = chosen_candidate_states(tr, monkeypatch)
+    rounds = capture_rounds(monkeypatch)
+    tr.run()
+    (rnd,) = rounds
+    every = torch.arange(len(tr.memory))
+    if fast:
+        state, nxt = tr.memory.state_features(every), tr.memory.next_state_features(every)
+    else:
+        state = tr.features(tr.memory.state_frames(every))
+        nxt = tr.features(tr.memory.next_state_frames(every))
+    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
+    assert state.shape == expected.shape
+    assert torch.allclose(state, expected, atol=1e-5)
+    same_episode = torch.ones(len(nxt) - 1, dtype=torch.bool)
+    same_episode[int(rnd.lengths[0]) - 1] = False
+    assert torch.allclose(nxt[:-1][same_episode], state[1:][same_episode], atol=1e-6)
+    # The TD target of an entry: its move's reward + the discounted value of the next move's
+    # afterstate (0 at the end); imitation targets are the returns from the move on.
+    tr.target = Constant(2.0)
+    want = tr.memory.rewards[every] + tr.memory.discounts[every] * 2.0
+    got = tr._round_targets(every[None])[0] if fast else tr._targets(every)
+    assert torch.allclose(got, want)
+
+
+def test_afterstate_agent_scores_candidates_without_adding_the_reward(tmp_path, monkeypatch):
+    tr = Trainer("prl", tiny("rl.predictor=static", "rl.value_states=afterstate"), tmp_path)
+    env = make_env(tr.env_cfg, 4, 1)
+    env.reset(np.arange(3000, 3004))
+    tr.agent.reset(4)
+    tr.agent.observe(env.robot_obs(), env.human_obs())
+    monkeypatch.setattr(tr.model, "value_candidates",
+                        lambda hist, cand: torch.full(cand.shape[:2], 0.5))
+    q, look = tr.agent.q_values(env, np.arange(4))
+    done = torch.as_tensor(look["done"])
+    reward = torch.as_tensor(look["reward"], dtype=torch.float32)
+    assert torch.equal(q, torch.where(done, reward, torch.full_like(q, 0.5)))
+    # The default adds the lookahead's reward to the discounted value.
+    tr.agent.afterstates = False
+    q_default, _ = tr.agent.q_values(env, np.arange(4))
+    assert not torch.equal(q_default, q)
+
+
+def test_model_file_carries_value_states(tmp_path):
+    from prl_rs.policies import load_agent
+
+    short = ["il.episodes=4", "il.epochs=1", "rl.episodes=2", "train.parallel_envs=2"]
+    Trainer("sarl", tiny(*short, "rl.predictor=static", "rl.value_states=afterstate"),
+            tmp_path / "after").run()
+    Trainer("sarl", tiny(*short), tmp_path / "default").run()
+    assert load_agent(tmp_path / "after").afterstates
+    assert not load_agent(tmp_path / "default").afterstates
+    payload = torch.load(tmp_path / "default" / "model.pt", weights_only=False)
+    assert "value_states" not in payload  # model files of CrowdNav's rule read as before
+
+
 @pytest.mark.parametrize(("policy", "sets", "message"), [
     ("prl", ["rl.value_states=lookahead"], r"rl\.value_states = 'lookahead' needs rl\.predictor"),
+    ("prl", ["rl.value_states=afterstate"], r"rl\.value_states = 'afterstate' needs rl\.predictor"),
     ("prl", ["rl.value_states=next"], r"rl\.value_states must be one of"),
     ("sarl", ["rl.predictor=static", "rl.value_states=lookahead"], "history of at least 2"),
+    ("prl", ["rl.predictor=static", "rl.value_states=afterstate", "rl.replay_timeouts=true",
+             "train.bootstrap_on_timeout=true"], "cannot bootstrap timeouts"),
 ])
 def test_value_states_are_checked(tmp_path, policy, sets, message):
     with pytest.raises(ValueError, match=message):

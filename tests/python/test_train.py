@@ -190,10 +190,11 @@ def test_every_policy_trains_and_loads(tmp_path, policy):
     assert (agent.last_attention is None) == (policy != "prl")
 
 
-def test_resume_gives_the_uninterrupted_result(tmp_path):
+@pytest.mark.parametrize("value_states", [[], ["rl.predictor=static", "rl.value_states=afterstate"]])
+def test_resume_gives_the_uninterrupted_result(tmp_path, value_states):
     sets = ["il.episodes=16", "il.epochs=2", "rl.episodes=32", "train.parallel_envs=8",
             "rl.updates_per_episode=2", "rl.target_update_episodes=8",
-            "validation.every_episodes=16", "validation.episodes=8"]
+            "validation.every_episodes=16", "validation.episodes=8", *value_states]
     full, part = tmp_path / "full", tmp_path / "part"
     assert Trainer("prl", tiny(*sets), full).run() == "done"
     assert Trainer("prl", tiny(*sets, "train.stop_after_rounds=2"), part).run() == "stopped"

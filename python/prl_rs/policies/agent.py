@@ -36,6 +36,8 @@ from prl_rs.policies.prl import PRL
 from prl_rs.policies.state import StateTransform
 
 PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
+# The states the value was learned on (rl.value_states; train/memory.py has the views).
+VALUE_STATES = ("observed", "lookahead", "afterstate")
 
 
 def split_obs(env: Any, obs: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -82,9 +84,14 @@ class ValueAgent:
         predictor: str = "constant_velocity",
         policy: str = "",
         track_predictor: Any = None,
+        value_states: str = "observed",
     ):
         if predictor not in PREDICTORS:
             raise ValueError(f"predictor must be one of {PREDICTORS}, got {predictor!r}")
+        if value_states not in VALUE_STATES:
+            raise ValueError(f"value_states must be one of {VALUE_STATES}, got {value_states!r}")
+        # "afterstate": the network's value of a candidate already holds the move's reward.
+        self.afterstates = value_states == "afterstate"
         self.network = network
         self.policy = policy
         self.env_config = dict(env_config)
@@ -178,6 +185,8 @@ class ValueAgent:
         values = self.network.value_candidates(hist, cand)
         v_pref = self.robot_hist[idx, -1, 8]
         gbar = torch.pow(torch.tensor(self.gamma), self.time_step * v_pref)[:, None]
+        if self.afterstates:  # the lookahead's sure ends keep their reward
+            return torch.where(done, reward, values), look
         q = reward + torch.where(done, torch.zeros_like(values), gbar * values)
         return q, look
 

@@ -43,4 +43,5 @@ def load_agent(run_dir: str | Path, predictor: str | None = None) -> ValueAgent:
     from prl_rs.predict.model import from_payload
 
     return ValueAgent(network, payload["env"], payload["gamma"], predictor, payload["policy"],
-                      from_payload(track, f"{path}: track_predictor") if track else None)
+                      from_payload(track, f"{path}: track_predictor") if track else None,
+                      payload.get("value_states", "observed"))

@@ -75,7 +75,8 @@ DEFAULTS: dict[str, Any] = {
         # The states the value is learned on (docs/design.md, "Learning on the lookahead's
         # states"): "observed" (CrowdNav) learns V on observed next states and queries it
         # on the lookahead's candidates; "lookahead" learns it on the candidate kind of
-        # state (rl.predictor = "static" only; stored in config.toml only when set).
+        # state; "afterstate" learns the candidates' values with the move's own reward
+        # in them (both rl.predictor = "static" only; stored in config.toml only when set).
         "value_states": "observed",
     },
     "validation": {
@@ -257,18 +258,22 @@ def validate(cfg: dict[str, Any]) -> None:
     check_seed_ranges(cfg)
 
 
-VALUE_STATES = ("observed", "lookahead")
+VALUE_STATES = ("observed", "lookahead", "afterstate")  # = policies.agent.VALUE_STATES
 
 
 def check_value_states(cfg: dict[str, Any]) -> None:
     got = cfg["rl"]["value_states"]
     if got not in VALUE_STATES:
         raise ValueError(f"rl.value_states must be one of {VALUE_STATES}, got {got!r}")
-    if got == "lookahead" and cfg["rl"]["predictor"] != "static":
+    if got != "observed" and cfg["rl"]["predictor"] != "static":
         # Only the static candidate (the robot's next state, the humans as last observed)
         # can be rebuilt exactly from the replay's frames.
-        raise ValueError("rl.value_states = 'lookahead' needs rl.predictor = 'static', got "
+        raise ValueError(f"rl.value_states = {got!r} needs rl.predictor = 'static', got "
                          f"{cfg['rl']['predictor']!r}")
+    if got == "afterstate" and cfg["train"]["bootstrap_on_timeout"]:
+        # A timeout's last afterstate would bootstrap from a move never made.
+        raise ValueError("rl.value_states = 'afterstate' cannot bootstrap timeouts "
+                         "(train.bootstrap_on_timeout = true)")
 
 
 def check_predictor(cfg: dict[str, Any]) -> None:

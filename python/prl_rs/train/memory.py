@@ -14,12 +14,21 @@ alone, so a gradient step can gather the features of a batch instead of
 recomputing them for the state and again for the next state. The cache is
 derived data: it is rebuilt from the frames on load, never saved.
 
-With ``lookahead_states`` (``rl.value_states = "lookahead"``, static predictor)
-the states an entry yields are the kind the static lookahead scores: in the
-newest frame of the state and of the next state, the robot part is that
-frame's and the human part is the frame before's (the humans as last observed
-when the robot chose the move). The raw frames stored are the same; only the
-views (and the feature cache: k + 2 frames) change.
+``value_states`` (``rl.value_states``; docs/design.md, "Learning on the
+lookahead's states") chooses the states an entry yields; the raw frames stored
+are the same, only the views (and the feature cache) change:
+
+* ``"observed"`` (CrowdNav): state = the k stored frames, next state = the
+  newest k - 1 of them + the next frame.
+* ``"lookahead"`` (static predictor): the same windows, but in the newest
+  frame of each the robot part is that frame's and the human part the frame
+  before's (the humans as last observed when the robot chose the move: the
+  static candidate's kind of state).
+* ``"afterstate"``: each entry also stores the frame after the next one, and
+  its state is the lookahead-kind state one step on (robot after the move,
+  humans as last observed before it: the candidate the agent scored), its
+  next state that of the following move; with the reward of the move itself
+  in the TD target, the value is an afterstate value.
 """
 
 from __future__ import annotations
@@ -29,30 +38,50 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from prl_rs.policies.agent import VALUE_STATES
+
 RAW_KEYS = ("states", "next_frames", "rewards", "discounts", "fixed_values", "is_fixed")
 ROBOT_DIM = 9  # a frame's robot part; the humans follow
 
 
-def _humans_of_previous(frames: torch.Tensor, newest: int, previous: int) -> torch.Tensor:
-    """frames (B, j, F) with frame ``newest``'s human part replaced by frame ``previous``'s."""
-    out = frames.clone()
-    out[:, newest, ROBOT_DIM:] = frames[:, previous, ROBOT_DIM:]
+def _window(full: torch.Tensor, start: int, k: int, lagged: bool) -> torch.Tensor:
+    """Frames full[:, start : start + k]; ``lagged``: the newest with the human part of
+    the frame before it."""
+    out = full[:, start : start + k]
+    if lagged:
+        out = out.clone()
+        out[:, -1, ROBOT_DIM:] = full[:, start + k - 2, ROBOT_DIM:]
     return out
 
 
 class ReplayMemory:
     def __init__(self, capacity: int, history: int, frame_dim: int,
                  featurize: Callable[[torch.Tensor], torch.Tensor] | None = None,
-                 lookahead_states: bool = False):
+                 value_states: str = "observed"):
         self.capacity = int(capacity)
         self.history = int(history)
-        if lookahead_states and self.history < 2:
+        if value_states not in VALUE_STATES:
+            raise ValueError(f"value_states must be one of {VALUE_STATES}, got {value_states!r}")
+        if value_states == "lookahead" and self.history < 2:
             # The state's newest frame would need the humans of a frame it does not hold.
             raise ValueError("rl.value_states = 'lookahead' needs a policy with a history of "
-                             f"at least 2 frames (prl, belief), got {self.history}")
-        self.lookahead_states = bool(lookahead_states)
+                             f"at least 2 frames (prl, belief; or use 'afterstate'), got "
+                             f"{self.history}")
+        self.value_states = value_states
+        self.lagged = value_states != "observed"
+        self.start = 1 if value_states == "afterstate" else 0  # first state frame in `full`
+        self.raw_keys = RAW_KEYS + (("after_frames",) if value_states == "afterstate" else ())
+        # Cache slots of the next state: the state's are 0..k-1.
+        k = self.history
+        if k == 1:
+            self._next_slots = torch.tensor([1])
+        else:  # the state's real frames 1..k-2, then the real frame under the state's newest
+            self._next_slots = torch.cat([torch.arange(1, k - 1), torch.tensor([k, k + 1])])
         self.states = torch.zeros(self.capacity, history, frame_dim)
         self.next_frames = torch.zeros(self.capacity, frame_dim)
+        # afterstate only: the frame after the next one (any value at a terminal entry)
+        self.after_frames = torch.zeros(self.capacity, frame_dim if value_states == "afterstate"
+                                        else 0)
         self.rewards = torch.zeros(self.capacity)
         self.discounts = torch.zeros(self.capacity)
         self.fixed_values = torch.zeros(self.capacity)
@@ -65,20 +94,27 @@ class ReplayMemory:
     def __len__(self) -> int:
         return self.size
 
-    def push(self, states, next_frames, rewards, discounts, fixed_values=None) -> None:
-        """Append a batch (oldest entries are overwritten once full)."""
+    def push(self, states, next_frames, rewards, discounts, fixed_values=None,
+             after_frames=None) -> None:
+        """Append a batch (oldest entries are overwritten once full); ``after_frames``
+        (the frame after each next frame) is needed with value_states = "afterstate"."""
         n = states.shape[0]
         if n == 0:
             return
+        if self.value_states == "afterstate" and after_frames is None:
+            raise ValueError("value_states = 'afterstate' needs after_frames")
         if n > self.capacity:  # only the newest `capacity` entries would survive
             cut = n - self.capacity
             states, next_frames = states[cut:], next_frames[cut:]
             rewards, discounts = rewards[cut:], discounts[cut:]
             fixed_values = None if fixed_values is None else fixed_values[cut:]
+            after_frames = None if after_frames is None else after_frames[cut:]
             n = self.capacity
         idx = (self.position + torch.arange(n)) % self.capacity
         self.states[idx] = states
         self.next_frames[idx] = next_frames
+        if self.value_states == "afterstate":
+            self.after_frames[idx] = after_frames
         self.rewards[idx] = rewards
         self.discounts[idx] = discounts
         if fixed_values is None:
@@ -94,9 +130,14 @@ class ReplayMemory:
     def _featurize(self, idx: torch.Tensor) -> None:
         if self.featurize is None:
             return
-        frames = torch.cat([self.states[idx], self.next_frames[idx, None]], dim=1)
-        if self.lookahead_states:  # [g_0 .. g_{k-2}, state's newest, g_{k-1}, next's newest]
-            frames = torch.cat([self.state_view(frames), self.next_view(frames)[:, -2:]], dim=1)
+        full = self._full(idx)
+        if self.lagged:  # the state's k frames, then the next state's frames it lacks
+            k, o = self.history, self.start
+            extra = (self.next_view(full)[:, -1:] if k == 1 else
+                     torch.cat([full[:, o + k - 1 : o + k], self.next_view(full)[:, -1:]], 1))
+            frames = torch.cat([self.state_view(full), extra], dim=1)
+        else:
+            frames = full
         feats = self.featurize(frames)
         if self.features is None:
             self.features = torch.zeros(self.capacity, *feats.shape[1:])
@@ -111,26 +152,29 @@ class ReplayMemory:
         return torch.as_tensor(rng.integers(0, self.size, size=(steps, batch_size)),
                                dtype=torch.long)
 
-    def state_view(self, frames: torch.Tensor) -> torch.Tensor:
-        """The state (B, k, F) of an entry's k + 1 frames (B, k + 1, F)."""
-        k = self.history
-        if self.lookahead_states:
-            return _humans_of_previous(frames[:, :k], k - 1, k - 2)
-        return frames[:, :k]
+    def _full(self, idx: torch.Tensor) -> torch.Tensor:
+        """An entry's raw frames, oldest first: its k state frames, the next frame and, with
+        afterstates, the frame after it (B, k + 1 or k + 2, F)."""
+        parts = [self.states[idx], self.next_frames[idx, None]]
+        if self.value_states == "afterstate":
+            parts.append(self.after_frames[idx, None])
+        return torch.cat(parts, dim=1)
 
-    def next_view(self, frames: torch.Tensor) -> torch.Tensor:
-        """The next state (B, k, F) of an entry's k + 1 frames (B, k + 1, F)."""
-        if self.lookahead_states:
-            return _humans_of_previous(frames[:, 1:], self.history - 1, self.history - 2)
-        return frames[:, 1:]
+    def state_view(self, full: torch.Tensor) -> torch.Tensor:
+        """The state (B, k, F) of entries' raw frames (``_full``)."""
+        return _window(full, self.start, self.history, self.lagged)
+
+    def next_view(self, full: torch.Tensor) -> torch.Tensor:
+        """The next state (B, k, F) of entries' raw frames (``_full``)."""
+        return _window(full, self.start + 1, self.history, self.lagged)
 
     def state_frames(self, idx: torch.Tensor) -> torch.Tensor:
         """Raw frames (B, k, F) of the states at idx."""
-        return self.state_view(torch.cat([self.states[idx], self.next_frames[idx, None]], 1))
+        return self.state_view(self._full(idx))
 
     def next_state_frames(self, idx: torch.Tensor) -> torch.Tensor:
         """Raw frames (B, k, F) of the next states at idx."""
-        return self.next_view(torch.cat([self.states[idx], self.next_frames[idx, None]], 1))
+        return self.next_view(self._full(idx))
 
     def state_features(self, idx: torch.Tensor) -> torch.Tensor:
         """Cached features (B, k, H, 13) of the states at idx."""
@@ -138,22 +182,24 @@ class ReplayMemory:
 
     def next_state_features(self, idx: torch.Tensor) -> torch.Tensor:
         """Cached features (B, k, H, 13) of the next states at idx."""
-        if self.lookahead_states:
-            k = self.history
-            return torch.cat([self.features[idx, 1 : k - 1], self.features[idx, k:]], dim=1)
-        return self.features[idx, 1:]
+        if not self.lagged:
+            return self.features[idx, 1:]
+        return self.features[idx[:, None], self._next_slots[None, :]]
 
     def state_dict(self) -> dict:
         n = self.size
         # Save only the filled part; slot order is kept so resume is exact.
         return {"capacity": self.capacity, "position": self.position, "size": n,
-                **{key: getattr(self, key)[:n].clone() for key in RAW_KEYS}}
+                **{key: getattr(self, key)[:n].clone() for key in self.raw_keys}}
 
     def load_state_dict(self, state: dict) -> None:
         if state["capacity"] != self.capacity or state["states"].shape[1:] != self.states.shape[1:]:
             raise ValueError("checkpoint replay memory does not match the config (capacity/shape)")
         n = state["size"]
-        for key in RAW_KEYS:
+        missing = [key for key in self.raw_keys if key not in state]
+        if missing:
+            raise ValueError(f"checkpoint replay memory lacks {missing} (another rl.value_states)")
+        for key in self.raw_keys:
             getattr(self, key)[:n] = state[key]
         self.position = state["position"]
         self.size = n

@@ -111,6 +111,7 @@ class Transitions:
     rewards: torch.Tensor  # (M,)
     discounts: torch.Tensor  # (M,) 0 at a terminal step
     values: torch.Tensor  # (M,) discounted returns (imitation targets)
+    after_frames: torch.Tensor  # (M, F) the frame after the next one (the last frame at the end)
 
 
 def transitions(
@@ -138,17 +139,20 @@ def transitions(
         disc = np.full(t_len, gbars[i])
         if not (bootstrap_on_timeout and rnd.events[i] == TIMEOUT):
             disc[-1] = 0.0
-        parts.append((states, frames[1:], rew, disc, returns(rew, gbars[i])))
+        after = frames[torch.as_tensor(np.minimum(np.arange(t_len) + 2, t_len))]
+        parts.append((states, frames[1:], rew, disc, returns(rew, gbars[i]), after))
     if not parts:
         f = rnd.frames.shape[-1]
         empty = torch.zeros(0)
-        return Transitions(torch.zeros(0, history, f), torch.zeros(0, f), empty, empty, empty)
+        return Transitions(torch.zeros(0, history, f), torch.zeros(0, f), empty, empty, empty,
+                           torch.zeros(0, f))
     return Transitions(
         states=torch.cat([p[0] for p in parts]),
         next_frames=torch.cat([p[1] for p in parts]),
         rewards=torch.as_tensor(np.concatenate([p[2] for p in parts]), dtype=torch.float32),
         discounts=torch.as_tensor(np.concatenate([p[3] for p in parts]), dtype=torch.float32),
         values=torch.as_tensor(np.concatenate([p[4] for p in parts]), dtype=torch.float32),
+        after_frames=torch.cat([p[5] for p in parts]),
     )
 
 

@@ -171,7 +171,7 @@ class Trainer:
         self.grad = ParallelGrad(self.model, tc["grad_workers"]) if self.fast else None
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
                                    self.frame_features if self.fast else None,
-                                   self.cfg["rl"]["value_states"] == "lookahead")
+                                   self.cfg["rl"]["value_states"])
         self.rng = np.random.default_rng(tc["seed"])
         self.optimizer = self._optimizer("il")
         self.phase = "il"  # "il" until imitation is done, then "rl", then "done"
@@ -187,7 +187,8 @@ class Trainer:
             log_rows = self._load_checkpoint(torch.load(ckpt_path, weights_only=False))
         self.log = RunLog(self.run_dir, log_rows)
         self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
-                                self.cfg["rl"]["predictor"], policy)
+                                self.cfg["rl"]["predictor"], policy,
+                                value_states=self.cfg["rl"]["value_states"])
         if self.track_predictor is not None:
             self.agent.track_predictor = predict_model.from_payload(self.track_predictor)
         self._write_config()
@@ -389,7 +390,8 @@ class Trainer:
             t_roll = time.perf_counter() - t0
             keep = np.isin(rnd.events, (rollout.SUCCESS, rollout.COLLISION))
             tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step, keep)
-            self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts, tr.values)
+            self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts, tr.values,
+                             tr.after_frames)
             if collect:
                 first = range(min(n, max(fit_episodes - done, 0)))
                 samples[0].append(predict_data.round_samples(rnd, self.human_dim,
@@ -453,7 +455,8 @@ class Trainer:
         keep = None if rc["replay_timeouts"] else rnd.events != rollout.TIMEOUT
         tr = rollout.transitions(rnd, self.history, self.gamma, self.time_step, keep,
                                  bootstrap_on_timeout=tc["bootstrap_on_timeout"])
-        self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts)
+        self.memory.push(tr.states, tr.next_frames, tr.rewards, tr.discounts,
+                         after_frames=tr.after_frames)
         loss = float("nan")
         t0 = time.perf_counter()
         steps = rc["updates_per_episode"] * n
@@ -555,6 +558,8 @@ def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any],
         "gamma": cfg["train"]["gamma"],
         "predictor": cfg["rl"]["predictor"],
     }
+    if cfg["rl"]["value_states"] != "observed":  # absent: CrowdNav's rule, as before the key
+        out["value_states"] = cfg["rl"]["value_states"]
     if track_predictor is not None:
         out["track_predictor"] = track_predictor
     return out
