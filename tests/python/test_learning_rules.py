@@ -195,6 +195,31 @@ def chosen_candidate_states(tr, monkeypatch):
     return scored
 
 
+def scored_and_stored(tr, monkeypatch, fast=True):
+    """Run the trainer's one round; the states the agent scored for its moves (episodes
+    in replay order), the replay's (state, next state) features, and where env 0's
+    episode ends in them."""
+    scored = chosen_candidate_states(tr, monkeypatch)
+    rounds = capture_rounds(monkeypatch)
+    tr.run()
+    (rnd,) = rounds
+    every = torch.arange(len(tr.memory))
+    if fast:
+        state, nxt = tr.memory.state_features(every), tr.memory.next_state_features(every)
+    else:
+        state = tr.features(tr.memory.state_frames(every))
+        nxt = tr.features(tr.memory.next_state_frames(every))
+    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
+    return expected, state, nxt, int(rnd.lengths[0])
+
+
+def follows(nxt, state, first_len):
+    """The next state of every entry is the state of the entry after it (same episode)."""
+    same_episode = torch.ones(len(nxt) - 1, dtype=torch.bool)
+    same_episode[first_len - 1] = False
+    return torch.allclose(nxt[:-1][same_episode], state[1:][same_episode], atol=1e-6)
+
+
 AGREEMENT_RUN = ("il.episodes=0", "rl.episodes=2", "train.parallel_envs=2",
                  "rl.updates_per_episode=0", "rl.epsilon_start=0.0", "rl.epsilon_end=0.0",
                  "env.time_limit=6.0", "rl.replay_timeouts=true")
@@ -211,36 +236,19 @@ AGREEMENT_RUN = ("il.episodes=0", "rl.episodes=2", "train.parallel_envs=2",
 @pytest.mark.parametrize("fast", [True, False])
 def test_agent_scores_the_states_it_learns_from(tmp_path, monkeypatch, policy, sets, fast):
     cfg = tiny(*AGREEMENT_RUN, *sets, f"train.fast_updates={str(fast).lower()}")
-    tr = Trainer(policy, cfg, tmp_path)
-    scored = chosen_candidate_states(tr, monkeypatch)
-    rounds = capture_rounds(monkeypatch)
-    tr.run()
-    (rnd,) = rounds
-    every = torch.arange(len(tr.memory))
-    stored = (tr.memory.next_state_features(every) if fast
-              else tr.features(tr.memory.next_state_frames(every)))
-    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
-    assert stored.shape == expected.shape
-    assert torch.allclose(stored, expected, atol=1e-5)
-    # The state of the entry after a move is the next state of the one before it.
-    nxt, state = stored[:-1], (tr.memory.state_features(every) if fast
-                               else tr.features(tr.memory.state_frames(every)))[1:]
-    same_episode = torch.ones(len(nxt), dtype=torch.bool)
-    same_episode[int(rnd.lengths[0]) - 1] = False
-    assert torch.allclose(nxt[same_episode], state[same_episode], atol=1e-6)
+    expected, state, nxt, first_len = scored_and_stored(Trainer(policy, cfg, tmp_path),
+                                                        monkeypatch, fast)
+    assert nxt.shape == expected.shape
+    assert torch.allclose(nxt, expected, atol=1e-5)
+    assert follows(nxt, state, first_len)
 
 
 def test_static_candidates_are_not_the_observed_next_states(tmp_path, monkeypatch):
     # The control: CrowdNav's rule (the default) learns on observed next states, which
     # the static candidates are not, so the agreement test above can fail.
     tr = Trainer("prl", tiny(*AGREEMENT_RUN, "rl.predictor=static"), tmp_path)
-    scored = chosen_candidate_states(tr, monkeypatch)
-    rounds = capture_rounds(monkeypatch)
-    tr.run()
-    (rnd,) = rounds
-    stored = tr.memory.next_state_features(torch.arange(len(tr.memory)))
-    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
-    assert not torch.allclose(stored, expected, atol=1e-3)
+    expected, _, nxt, _ = scored_and_stored(tr, monkeypatch)
+    assert not torch.allclose(nxt, expected, atol=1e-3)
 
 
 @pytest.mark.parametrize("policy", ["prl", "belief", "sarl"])
@@ -252,25 +260,14 @@ def test_afterstates_are_the_candidates_the_agent_scored(tmp_path, monkeypatch, 
     cfg = tiny(*AGREEMENT_RUN, "rl.predictor=static", "rl.value_states=afterstate",
                f"train.fast_updates={str(fast).lower()}")
     tr = Trainer(policy, cfg, tmp_path)
-    scored = chosen_candidate_states(tr, monkeypatch)
-    rounds = capture_rounds(monkeypatch)
-    tr.run()
-    (rnd,) = rounds
-    every = torch.arange(len(tr.memory))
-    if fast:
-        state, nxt = tr.memory.state_features(every), tr.memory.next_state_features(every)
-    else:
-        state = tr.features(tr.memory.state_frames(every))
-        nxt = tr.features(tr.memory.next_state_frames(every))
-    expected = torch.stack(scored[0][: rnd.lengths[0]] + scored[1][: rnd.lengths[1]])
+    expected, state, nxt, first_len = scored_and_stored(tr, monkeypatch, fast)
     assert state.shape == expected.shape
     assert torch.allclose(state, expected, atol=1e-5)
-    same_episode = torch.ones(len(nxt) - 1, dtype=torch.bool)
-    same_episode[int(rnd.lengths[0]) - 1] = False
-    assert torch.allclose(nxt[:-1][same_episode], state[1:][same_episode], atol=1e-6)
+    assert follows(nxt, state, first_len)
     # The TD target of an entry: its move's reward + the discounted value of the next move's
     # afterstate (0 at the end); imitation targets are the returns from the move on.
     tr.target = Constant(2.0)
+    every = torch.arange(len(tr.memory))
     want = tr.memory.rewards[every] + tr.memory.discounts[every] * 2.0
     got = tr._round_targets(every[None])[0] if fast else tr._targets(every)
     assert torch.allclose(got, want)
