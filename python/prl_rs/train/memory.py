@@ -71,11 +71,13 @@ class ReplayMemory:
         self.lagged = value_states != "observed"
         self.start = 1 if value_states == "afterstate" else 0  # first state frame in `full`
         self.raw_keys = RAW_KEYS + (("after_frames",) if value_states == "afterstate" else ())
-        # Cache slots of the next state: the state's are 0..k-1.
+        # Lagged cache: slots 0..k-1 are the state; the next state shares the state's real
+        # frames 1..k-2, then needs slot k (the frame whose humans the state's newest slot
+        # replaced) and slot k + 1 (its own lagged newest frame); k = 1 needs slot 1 only.
         k = self.history
         if k == 1:
             self._next_slots = torch.tensor([1])
-        else:  # the state's real frames 1..k-2, then the real frame under the state's newest
+        else:
             self._next_slots = torch.cat([torch.arange(1, k - 1), torch.tensor([k, k + 1])])
         self.states = torch.zeros(self.capacity, history, frame_dim)
         self.next_frames = torch.zeros(self.capacity, frame_dim)
