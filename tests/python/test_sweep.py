@@ -376,26 +376,33 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path, referenc
     assert summary_rows(out) == summary_rows(ref)
 
 
-def test_export_copies_finished_trials_without_checkpoints(tmp_path):
+def test_export_copies_finished_trials_without_checkpoints(tmp_path, made_up_sweep):
     from prl_rs.sweep.export import export
 
-    sweep = tmp_path / "sweep"
-    for trial, status in (("a-seed0", "done"), ("b-seed0", "running")):
-        d = sweep / "trials" / trial
-        (d / "eval-test").mkdir(parents=True)
-        (d / "trial.json").write_text(json.dumps({"status": status}))
+    sweep = made_up_sweep
+    for seed in (0, 1, 2):
+        fake_trial(sweep, f"prl-static-partial-seed{seed}", 80 + seed, 100, 11.0,
+                   policy="prl", predictor="static", train_seed=seed)
+        d = sweep / "trials" / f"prl-static-partial-seed{seed}"
         for name in ("config.toml", "log.csv", "checkpoint.pt", "model.pt"):
             (d / name).write_text("x")
-        (d / "eval-test" / "metrics.json").write_text("{}")
-    (sweep / "sweep.json").write_text("{}")
-    (sweep / "summary.md").write_text("| table |")
-    assert export(sweep, tmp_path / "out") == ["a-seed0"]
+    # Seed 2 is still running, though its test evaluation is done: the sweep dir's own
+    # summary counts it, the export (its trials and its summary) must not.
+    running = sweep / "trials" / "prl-static-partial-seed2" / "trial.json"
+    running.write_text(json.dumps({"status": "running", "evals": {"test": {"done": True}}}))
+    assert main(["summary", str(sweep)]) == 0
+    assert json.loads((sweep / "summary.json").read_text())[
+        "eval_sets"]["test"]["rows"][0]["seeds_done"] == 3
+    assert export(sweep, tmp_path / "out") == ["prl-static-partial-seed0",
+                                               "prl-static-partial-seed1"]
     out = tmp_path / "out"
     assert (out / "summary.md").is_file() and (out / "sweep.json").is_file()
-    assert (out / "trials" / "a-seed0" / "eval-test" / "metrics.json").is_file()
-    assert (out / "trials" / "a-seed0" / "log.csv").is_file()
-    assert not (out / "trials" / "a-seed0" / "checkpoint.pt").exists()
-    assert not (out / "trials" / "a-seed0" / "model.pt").exists()
-    assert not (out / "trials" / "b-seed0").exists()
+    (row,) = json.loads((out / "summary.json").read_text())["eval_sets"]["test"]["rows"]
+    assert row["seeds_done"] == 2 and row["pooled_success"]["count"] == 80 + 81
+    trial = out / "trials" / "prl-static-partial-seed0"
+    assert (trial / "eval-test" / "metrics.json").is_file() and (trial / "log.csv").is_file()
+    assert not (trial / "checkpoint.pt").exists()
+    assert not (trial / "model.pt").exists()
+    assert not (out / "trials" / "prl-static-partial-seed2").exists()
     with pytest.raises(ValueError, match="not a sweep dir"):
         export(tmp_path / "out" / "trials", tmp_path / "x")

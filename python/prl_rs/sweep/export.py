@@ -1,11 +1,13 @@
 """``python -m prl_rs.sweep export SWEEP_DIR DEST``: what a sweep's results are, without
 its checkpoints, for committing or sharing.
 
-Copies the sweep's own files (sweep.toml, sweep.json, summary.*) and, for every
-finished trial, its config.toml, run_info.json, log.csv, trial.json and each
-eval set's metrics.json / metrics.csv / episodes.csv. Checkpoints, models,
-TensorBoard events and subprocess logs stay behind (a P-RL checkpoint holds
-the replay memory, about 60 MB).
+Copies the sweep's own files (sweep.toml, sweep.json) and, for every finished
+trial, its config.toml, run_info.json, log.csv, trial.json and each eval set's
+metrics.json / metrics.csv / episodes.csv, then writes the summary (summary.md,
+.csv, .json) of what was exported: the sweep dir's own summary also counts the
+finished evaluations of trials still running, which the export leaves out.
+Checkpoints, models, TensorBoard events and subprocess logs stay behind (a
+P-RL checkpoint holds the replay memory, about 60 MB).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import json
 import shutil
 from pathlib import Path
 
-SWEEP_FILES = ("sweep.toml", "sweep.json", "summary.md", "summary.csv", "summary.json")
+SWEEP_FILES = ("sweep.toml", "sweep.json")
 TRIAL_FILES = ("config.toml", "run_info.json", "log.csv", "trial.json")
 EVAL_FILES = ("metrics.json", "metrics.csv", "episodes.csv")
 
@@ -50,4 +52,7 @@ def export(sweep_dir: Path, dest: Path) -> list[str]:
                 if (ev / name).is_file():
                     shutil.copy2(ev / name, out / ev.name / name)
         done.append(trial.name)
+    from prl_rs.sweep import summary  # late: summary imports the evaluator's metrics
+
+    summary.write(summary.build(dest), dest)
     return done
