@@ -308,7 +308,7 @@ def check_predictor(cfg: dict[str, Any]) -> None:
 
 def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     """The config as a run's config.toml holds it: without the [predictor] table unless
-    rl.predictor = "learned" and without rl.value_states unless "lookahead", so that
+    rl.predictor = "learned" and without rl.value_states while "observed", so that
     every other run's config (and identity digest) reads as it did before they existed."""
     out = dict(cfg)
     if out.get("rl", {}).get("value_states") == "observed":

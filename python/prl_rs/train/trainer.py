@@ -13,9 +13,10 @@ Phases (docs/design.md, "Training protocol"):
    replay memory (CrowdNav's rule; ``rl.replay_timeouts`` adds timeouts);
    then ``rl.updates_per_episode * n`` gradient steps on random batches with
    TD targets from a target network updated every
-   ``rl.target_update_episodes`` episodes (on observed states, or with
+   ``rl.target_update_episodes`` episodes (on observed states; with
    ``rl.value_states = "lookahead"`` on the static candidates' kind of state,
-   ``memory.py``); validation every
+   with ``"afterstate"`` on the candidates themselves, the step's reward
+   included: ``memory.py``); validation every
    ``validation.every_episodes`` episodes.
 
 Gradient steps (``train.fast_updates``, default on): the replay memory caches
