@@ -17,6 +17,7 @@ from typing import Any
 
 from prl_rs.evaluate.config import parse_value  # the evaluator's --set reads values alike
 from prl_rs.evaluate.runner import DEFAULT_CASES, TEST_SEED_OFFSET
+from prl_rs.policies.agent import VALUE_STATES
 
 # The paper's protocol where it speaks, CrowdNav's where it is silent
 # (docs/design.md, "Training protocol").
@@ -256,9 +257,6 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ValueError("train.bootstrap_on_timeout = true needs rl.replay_timeouts = true "
                          "(under CrowdNav's rule no timeout reaches the replay memory)")
     check_seed_ranges(cfg)
-
-
-VALUE_STATES = ("observed", "lookahead", "afterstate")  # = policies.agent.VALUE_STATES
 
 
 def check_value_states(cfg: dict[str, Any]) -> None:
