@@ -326,7 +326,9 @@ def test_belief_sweep_ablates_the_learned_predictor():
     learned = [t for t in sweep.trials if t.predictor == "learned"]
     assert {t.policy for t in learned} == {"belief"} and {t.seed for t in learned} == {0, 1, 2}
     assert {t.id for t in learned} == {f"belief-learned-partial-seed{s}" for s in (0, 1, 2)}
-    assert len(sweep.trials) == 39
+    # 32 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's).
+    assert len(sweep.trials) == 32
+    assert {t.seed for t in sweep.trials if t.policy == "prl"} == {0}
 
 
 def test_fitting_the_predictor_leaves_the_rest_of_the_run_unchanged(tmp_path):
