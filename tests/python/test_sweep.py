@@ -161,6 +161,28 @@ overrides = [{}, { rl = { lr = 0.01 } }]
     assert labels == {"", "rl.lr=0.01"}
 
 
+def test_seeds_order_runs_every_block_s_first_seed_first_and_keeps_the_sweep(tmp_path):
+    text = TINY.replace("seeds = [0]", "seeds = [0, 1]") + """
+[[grid]]
+policies = ["sarl"]
+predictors = ["static"]
+"""
+    blocks = load(write_sweep(tmp_path, text))
+    seeds = load(write_sweep(tmp_path, 'order = "seeds"\n' + text, "s.toml"))
+    assert [t.id for t in blocks.trials][:2] == ["prl-static-partial-seed0",
+                                                 "prl-static-partial-seed1"]
+    assert [t.id for t in seeds.trials] == [
+        "prl-static-partial-seed0", "cadrl-static-partial-seed0", "sarl-static-partial-seed0",
+        "prl-static-partial-seed1", "cadrl-static-partial-seed1", "sarl-static-partial-seed1"]
+    # The order is how the trials run, not which: a sweep dir accepts either file.
+    out = tmp_path / "out"
+    out.mkdir()
+    _record_or_check(blocks, out)
+    _record_or_check(seeds, out)
+    with pytest.raises(ValueError, match="order must be one of"):
+        load(write_sweep(tmp_path, 'order = "seed"\n' + text, "bad.toml"))
+
+
 def test_dry_run_splits_the_cpus_between_parallel_trials(tmp_path, capsys):
     f = write_sweep(tmp_path)
     assert main(["run", str(f), "--out", str(tmp_path / "s"), "--dry-run", "--cpus", "4",

@@ -25,7 +25,11 @@ from pathlib import Path
 from typing import Any
 
 SHIPPED_DIR = "prl_rs.sweeps"
-TOP_KEYS = ("name", "config", "seeds", "overrides", "grid", "eval")
+TOP_KEYS = ("name", "config", "seeds", "order", "overrides", "grid", "eval")
+# The order trials run in: the blocks' order (seeds innermost), or every block's
+# lowest seed before any block's next one, so that a sweep spread over sessions
+# gives each row a first seed early. Run order only: sweep.json does not keep it.
+ORDERS = ("blocks", "seeds")
 GRID_KEYS = ("policies", "predictors", "observability", "seeds", "overrides")
 # Keys a sweep sets itself: an override may not set them.
 RESERVED = {
@@ -305,7 +309,13 @@ def parse(data: dict[str, Any], base_dir: Path = Path("."), default_name: str = 
                 raise ValueError(f"{where}: two different trials are both named {t.id!r}; "
                                  "rename an override")
             trials[t.id] = t
-    return Sweep(name=name, config=config, trials=list(trials.values()), evals=evals,
+    order = data.get("order", "blocks")
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
+    ordered = list(trials.values())
+    if order == "seeds":
+        ordered.sort(key=lambda t: t.seed)  # stable: block order within a seed
+    return Sweep(name=name, config=config, trials=ordered, evals=evals,
                  config_sha256=config_sha)
 
 
