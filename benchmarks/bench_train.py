@@ -2,7 +2,7 @@
 steps, and the wall time of a cut-down paper schedule.
 
     python benchmarks/bench_train.py [--policies cadrl lstm_rl sarl prl] [--envs 32]
-        [--threads 2] [--schedule] [--schedule-code DIR] [--out FILE]
+        [--threads 2] [--schedule] [--fixed-threads] [--schedule-code DIR] [--out FILE]
 
 Prints (and optionally writes) JSON. Decisions: one ``agent.act`` over N envs
 (the simulator's lookahead of 81 actions per env, then one value-network
@@ -15,7 +15,10 @@ pass, ``train.grad_workers`` data-parallel workers) and ``per_step`` (the
 path before 2026-12-15: features and targets recomputed at every step, torch's
 own intra-op threads). ``--schedule`` also times ``python -m prl_rs.train``
 on the paper config cut to 200 imitation episodes x 5 epochs + 320 RL
-episodes, for each policy, on both paths; ``--schedule-code DIR`` runs the
+episodes, for each policy, on both paths, and the fast path with
+``train.adaptive_threads = false`` ("fast_fixed_threads": rollout scoring and
+TD targets always at ``--threads``; ``--fixed-threads`` times only that pair);
+``--schedule-code DIR`` runs the
 same schedule with another checkout's ``python/`` directory first on the
 path (e.g. a worktree of an older commit: ``git worktree add /tmp/old REV``
 and copy this build's extension into it), so old and new code are measured
@@ -162,16 +165,20 @@ def main() -> None:
                    help="also time the cut-down paper schedule on both update paths")
     p.add_argument("--schedule-code", default=None, metavar="DIR",
                    help="also time the schedule with DIR/python first on PYTHONPATH (old code)")
+    p.add_argument("--fixed-threads", action="store_true",
+                   help="time the schedule's fast path with and without "
+                        "train.adaptive_threads only (implied by --schedule)")
     p.add_argument("--out", default=None, help="write the JSON report here too")
     args = p.parse_args()
 
+    load_at_start = os.getloadavg()
     results = []
     if not args.no_steps:
         with tempfile.TemporaryDirectory() as tmp:
             results = [bench_policy(pol, args.envs, args.threads, args.humans, tmp)
                        for pol in args.policies]
     schedule = {}
-    if args.schedule or args.schedule_code:
+    if args.schedule or args.schedule_code or args.fixed_threads:
         for pol in args.policies:
             row = {}
             if args.schedule_code:
@@ -180,6 +187,12 @@ def main() -> None:
                 row["per_step"] = schedule_wall_time(pol, args.threads,
                                                      ["train.fast_updates=false"], None)
                 row["fast"] = schedule_wall_time(pol, args.threads, [], None)
+            if args.schedule or args.fixed_threads:
+                # Rollout scoring and TD targets at torch_threads always (before 2026-12-17).
+                row["fast_fixed_threads"] = schedule_wall_time(
+                    pol, args.threads, ["train.adaptive_threads=false"], None)
+                if not args.schedule:
+                    row["fast"] = schedule_wall_time(pol, args.threads, [], None)
             schedule[pol] = row
             print(json.dumps({pol: row}), flush=True)
     report = {
@@ -187,6 +200,7 @@ def main() -> None:
         "torch": torch.__version__,
         "threads": args.threads,
         "humans": args.humans,
+        "load_average_at_start": load_at_start,
         "load_average_at_end": os.getloadavg(),
         "results": results,
         "schedule_s": schedule,

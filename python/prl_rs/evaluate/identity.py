@@ -28,7 +28,8 @@ DIGEST_KEY = "config_digest"
 # Settings that do not change what a run learns (or are identity keys already).
 _NOT_RESULT = {("train", "seed"), ("train", "torch_threads"), ("train", "sim_threads"),
                ("train", "progress"), ("train", "stop_after_rounds"),
-               ("train", "checkpoint_every_rounds"), ("il", "checkpoint_every_epochs")}
+               ("train", "checkpoint_every_rounds"), ("il", "checkpoint_every_epochs"),
+               ("train", "adaptive_threads")}
 # The trainer's default where a run's config.toml predates the key.
 _TRAIN_DEFAULTS = {"predictor": "constant_velocity"}
 

@@ -63,6 +63,7 @@ from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
+from prl_rs.train.threads import ThreadChooser
 
 
 class StopTraining(Exception):
@@ -131,6 +132,11 @@ def torch_threads(n: int):
         torch.set_num_threads(before)
 
 
+def timed(chooser: ThreadChooser | None, units: int):
+    """The chooser's thread count for a block of work (train.adaptive_threads), else as set."""
+    return chooser.timed(units) if chooser is not None else nullcontext()
+
+
 def _atomic_save(obj: Any, path: Path) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(obj, tmp)
@@ -170,6 +176,12 @@ class Trainer:
         frame_dim = 9 + self.env_cfg["num_humans"] * self.human_dim
         self.fast = tc["fast_updates"]
         self.grad = ParallelGrad(self.model, tc["grad_workers"]) if self.fast else None
+        # Rollout scoring and TD-target passes: 1 or torch_threads threads, whichever
+        # is faster under the machine's load (train/threads.py; the result is the same).
+        adaptive = tc["adaptive_threads"]
+        self.act_threads = ThreadChooser(tc["torch_threads"], min_units=8) if adaptive else None
+        self.target_threads = (ThreadChooser(tc["torch_threads"], min_units=TARGET_CHUNK // 2)
+                               if adaptive else None)
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
                                    self.frame_features if self.fast else None,
                                    self.cfg["rl"]["value_states"])
@@ -303,9 +315,13 @@ class Trainer:
         learn = ~m.is_fixed[flat]
         if bool(learn.any()):
             entries, where = torch.unique(flat[learn], return_inverse=True)
+            parts = []
             with torch.no_grad():
-                v = torch.cat([self.target(m.next_state_features(entries[s : s + TARGET_CHUNK]))
-                               for s in range(0, len(entries), TARGET_CHUNK)])
+                for s in range(0, len(entries), TARGET_CHUNK):
+                    chunk = entries[s : s + TARGET_CHUNK]
+                    with timed(self.target_threads, len(chunk)):
+                        parts.append(self.target(m.next_state_features(chunk)))
+            v = torch.cat(parts)
             td = m.rewards[entries] + m.discounts[entries] * v
             out[learn] = td[where]
         return out.reshape(batches.shape)
@@ -445,7 +461,9 @@ class Trainer:
         self.model.eval()
 
         def act_step(robot, humans):
-            env.step_discrete(self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng))
+            with timed(self.act_threads, int(np.count_nonzero(env.active()))):
+                actions = self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng)
+            env.step_discrete(actions)
 
         t0 = time.perf_counter()
         rnd = rollout.run_round(env, seeds, act_step, self.max_steps)
@@ -539,6 +557,11 @@ class Trainer:
                 self.phase = "done"
                 self.save_model()
                 self.checkpoint()
+                if self.act_threads is not None and len(self.act_threads.options) > 1:
+                    display.log("torch threads (train.adaptive_threads), calls at "
+                                f"{self.act_threads.options[0]} / 1: "
+                                f"rollout scoring {self.act_threads.summary()}, "
+                                f"TD targets {self.target_threads.summary()}")
                 return "done"
         finally:
             self.log.close()
