@@ -87,15 +87,15 @@ def run_hash(tmp_path, policy, *sets):
     return hashlib.sha256(b"".join(v.numpy().tobytes() for v in sd.values())).hexdigest(), log
 
 
-@pytest.mark.parametrize("policy", ["prl", "sarl"])
+@pytest.mark.parametrize("policy", ["prl", "sarl", "lstm_rl", "cadrl", "belief"])
 def test_the_thread_counts_change_only_the_speed(tmp_path, monkeypatch, policy):
-    fixed1 = run_hash(tmp_path / "t1", policy, "train.torch_threads=1",
-                      "train.adaptive_threads=false")
-    fixed2 = run_hash(tmp_path / "t2", policy, "train.torch_threads=2",
-                      "train.adaptive_threads=false")
-    # A chooser that switches at every call: the worst case for a schedule-dependent result.
+    one = run_hash(tmp_path / "t1", policy, "train.torch_threads=1",
+                   "train.adaptive_threads=false")
+    # A chooser that switches between 1 and 2 threads at every call: the worst case
+    # for a result that depended on the thread count or on the schedule of choices.
     flips = iter(range(10**9))
     monkeypatch.setattr(threads_mod.ThreadChooser, "_threads_for",
                         lambda self, units: ((1, 2)[next(flips) % 2], False))
     flipping = run_hash(tmp_path / "flip", policy, "train.torch_threads=2")
-    assert fixed1 == fixed2 == flipping
+    assert next(flips) > 100  # the chooser did run the rollouts and targets
+    assert one == flipping

@@ -16,8 +16,9 @@ so a setting that keeps losing costs a few calls in a thousand, and a change
 of load is followed within about ``max_interval`` calls.
 
 The thread count only sets the speed: the trainer's results do not depend on
-it (tests/python/test_train.py checks whole runs bit for bit at 1 and 2
-threads), so neither does anything chosen here.
+it (tests/python/test_threads.py checks whole runs bit for bit at 1 and 2
+threads and with counts switched at every call), so neither does anything
+chosen here.
 """
 
 from __future__ import annotations
