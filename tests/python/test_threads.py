@@ -26,7 +26,8 @@ def drive(chooser, cost, calls, units=32):
 
 def test_busy_machine_switches_to_one_thread_and_probes_ever_more_rarely():
     c = ThreadChooser(2)
-    used = drive(c, lambda n, i: {2: 8.0, 1: 1.0}[n], 12500)  # a paper run's decisions  # two threads spin-wait: 8x
+    # A paper run's decisions; two threads spin-wait, 8x slower.
+    used = drive(c, lambda n, i: {2: 8.0, 1: 1.0}[n], 12500)
     first_one = used.index(1)
     assert first_one == c.first_interval  # the first probe, after first_interval calls at 2
     assert all(n == 1 for n in used[first_one + PROBE_CALLS:][:c.first_interval])
@@ -77,7 +78,8 @@ def test_timed_restores_the_thread_count():
 
 def run_hash(tmp_path, policy, *sets):
     cfg, _ = build_config("quick", ["train.progress=false", "train.sim_threads=1",
-                                    "il.episodes=8", "il.epochs=1", "rl.episodes=24", "rl.updates_per_episode=2",
+                                    "il.episodes=8", "il.epochs=1", "rl.episodes=24",
+                                    "rl.updates_per_episode=2",
                                     "train.parallel_envs=12", "rl.target_update_episodes=12",
                                     "validation.every_episodes=0", *sets])
     Trainer(policy, cfg, tmp_path).run()

@@ -36,10 +36,24 @@ PROBE_CALLS = 3  # a probe's calls at the other count; the first warms its threa
 SWITCH_BELOW = 0.85  # a probe must be this much cheaper than the current best to win
 
 
+@contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """torch's intra-op threads set to n inside the block."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 class ThreadChooser:
+    """``adaptive=False``: always ``max_threads`` (train.adaptive_threads = false)."""
+
     def __init__(self, max_threads: int, min_units: int = 1, first_interval: int = 16,
-                 max_interval: int = 2048):
-        self.options = (int(max_threads), 1) if max_threads > 1 else (1,)
+                 max_interval: int = 2048, adaptive: bool = True):
+        self.options = (int(max_threads), 1) if adaptive and max_threads > 1 else (
+            int(max_threads),)
         self.best = self.options[0]
         self.min_units = min_units
         self.first_interval = first_interval
@@ -83,17 +97,14 @@ class ThreadChooser:
     def timed(self, units: int) -> Iterator[int]:
         """Run the block at the chosen thread count; ``units``: its amount of work."""
         threads, measured = self._threads_for(units)
-        before = torch.get_num_threads()
-        torch.set_num_threads(threads)
         t0 = time.perf_counter()
         try:
-            yield threads
+            with torch_threads(threads):
+                yield threads
         finally:
-            elapsed = time.perf_counter() - t0
-            torch.set_num_threads(before)
             self.calls[threads] += 1
             if measured:
-                self._record(threads, elapsed / units)
+                self._record(threads, (time.perf_counter() - t0) / units)
 
     def summary(self) -> str:
         """Calls run at each thread count, most threads first (e.g. '4210 / 37')."""

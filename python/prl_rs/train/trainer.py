@@ -40,7 +40,7 @@ import os
 import random
 import time
 import warnings
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -63,7 +63,7 @@ from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
-from prl_rs.train.threads import ThreadChooser
+from prl_rs.train.threads import ThreadChooser, torch_threads
 
 
 class StopTraining(Exception):
@@ -121,22 +121,6 @@ def hidden_state_warnings(cfg: dict[str, Any]) -> list[str]:
     return out
 
 
-@contextmanager
-def torch_threads(n: int):
-    """torch's intra-op threads set to n inside the block (gradient workers use 1 each)."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
-def timed(chooser: ThreadChooser | None, units: int):
-    """The chooser's thread count for a block of work (train.adaptive_threads), else as set."""
-    return chooser.timed(units) if chooser is not None else nullcontext()
-
-
 def _atomic_save(obj: Any, path: Path) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(obj, tmp)
@@ -179,9 +163,9 @@ class Trainer:
         # Rollout scoring and TD-target passes: 1 or torch_threads threads, whichever
         # is faster under the machine's load (train/threads.py; the result is the same).
         adaptive = tc["adaptive_threads"]
-        self.act_threads = ThreadChooser(tc["torch_threads"], min_units=8) if adaptive else None
-        self.target_threads = (ThreadChooser(tc["torch_threads"], min_units=TARGET_CHUNK // 2)
-                               if adaptive else None)
+        self.act_threads = ThreadChooser(tc["torch_threads"], min_units=8, adaptive=adaptive)
+        self.target_threads = ThreadChooser(tc["torch_threads"], min_units=TARGET_CHUNK // 2,
+                                            adaptive=adaptive)
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
                                    self.frame_features if self.fast else None,
                                    self.cfg["rl"]["value_states"])
@@ -319,7 +303,7 @@ class Trainer:
             with torch.no_grad():
                 for s in range(0, len(entries), TARGET_CHUNK):
                     chunk = entries[s : s + TARGET_CHUNK]
-                    with timed(self.target_threads, len(chunk)):
+                    with self.target_threads.timed(len(chunk)):
                         parts.append(self.target(m.next_state_features(chunk)))
             v = torch.cat(parts)
             td = m.rewards[entries] + m.discounts[entries] * v
@@ -461,7 +445,7 @@ class Trainer:
         self.model.eval()
 
         def act_step(robot, humans):
-            with timed(self.act_threads, int(np.count_nonzero(env.active()))):
+            with self.act_threads.timed(int(np.count_nonzero(env.active()))):
                 actions = self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng)
             env.step_discrete(actions)
 
@@ -557,7 +541,7 @@ class Trainer:
                 self.phase = "done"
                 self.save_model()
                 self.checkpoint()
-                if self.act_threads is not None and len(self.act_threads.options) > 1:
+                if len(self.act_threads.options) > 1:
                     display.log("torch threads (train.adaptive_threads), calls at "
                                 f"{self.act_threads.options[0]} / 1: "
                                 f"rollout scoring {self.act_threads.summary()}, "
