@@ -129,6 +129,7 @@ def test_bad_sweep_file_names_the_key(tmp_path, edit, message):
 @pytest.mark.parametrize(("flags", "message"), [
     ('["--num-humanz", "3"]', "unrecognized arguments: --num-humanz"),
     ('["--out", "x"]', "--out is set by the sweep"),
+    ('["--torch-threads", "2"]', "--torch-threads is set by the sweep"),
     ('"--robot-visible"', "must be a list of evaluator flags"),
 ])
 def test_bad_eval_set_names_the_set(tmp_path, flags, message):

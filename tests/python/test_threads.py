@@ -6,6 +6,7 @@ import hashlib
 import pytest
 import torch
 
+from prl_rs.evaluate.cli import main as evaluate_main
 from prl_rs.train import threads as threads_mod
 from prl_rs.train.config import build_config
 from prl_rs.train.threads import PROBE_CALLS, ThreadChooser
@@ -81,23 +82,51 @@ def run_hash(tmp_path, policy, *sets):
                                     "il.episodes=8", "il.epochs=1", "rl.episodes=24",
                                     "rl.updates_per_episode=2",
                                     "train.parallel_envs=12", "rl.target_update_episodes=12",
-                                    "validation.every_episodes=0", *sets])
+                                    "validation.every_episodes=12", "validation.episodes=10",
+                                    *sets])
     Trainer(policy, cfg, tmp_path).run()
     sd = torch.load(tmp_path / "model.pt", weights_only=False)["state_dict"]
     log = [",".join(line.split(",")[:12]) for line in
            (tmp_path / "log.csv").read_text().splitlines()]  # without the wall-time columns
+    assert sum(line.startswith("val,") for line in log) == 2  # validations ran
     return hashlib.sha256(b"".join(v.numpy().tobytes() for v in sd.values())).hexdigest(), log
 
 
-@pytest.mark.parametrize("policy", ["prl", "sarl", "lstm_rl", "cadrl", "belief"])
-def test_the_thread_counts_change_only_the_speed(tmp_path, monkeypatch, policy):
-    one = run_hash(tmp_path / "t1", policy, "train.torch_threads=1",
-                   "train.adaptive_threads=false")
-    # A chooser that switches between 1 and 2 threads at every call: the worst case
-    # for a result that depended on the thread count or on the schedule of choices.
+def flip_every_call(monkeypatch):
+    """Make every ThreadChooser switch between 1 and 2 threads at every call: the worst
+    case for a result that depended on the thread count or on the schedule of choices.
+    Returns the iterator of calls (next() tells how many ran)."""
     flips = iter(range(10**9))
     monkeypatch.setattr(threads_mod.ThreadChooser, "_threads_for",
                         lambda self, units: ((1, 2)[next(flips) % 2], False))
+    return flips
+
+
+@pytest.mark.parametrize("policy", ["prl", "sarl", "lstm_rl", "cadrl", "belief"])
+def test_the_thread_counts_change_only_the_speed(tmp_path, monkeypatch, capsys, policy):
+    one = run_hash(tmp_path / "t1", policy, "train.torch_threads=1",
+                   "train.adaptive_threads=false")
+    flips = flip_every_call(monkeypatch)
     flipping = run_hash(tmp_path / "flip", policy, "train.torch_threads=2")
-    assert next(flips) > 100  # the chooser did run the rollouts and targets
+    assert next(flips) > 100  # the chooser did run the rollouts, validations and targets
     assert one == flipping
+    # Without a live display (train.progress = false) the log lines go to stderr.
+    err = capsys.readouterr().err
+    assert "validation after 12 episodes" in err and "candidate scoring" in err
+
+
+def evaluated_episodes(run, out, *flags):
+    assert evaluate_main(["--run", str(run), "--cases", "12", "--threads", "1",
+                          "--out", str(out), *flags]) == 0
+    return (out / "episodes.csv").read_text()
+
+
+def test_the_evaluator_s_thread_counts_change_only_the_speed(tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    run_hash(run, "prl", "train.torch_threads=1")
+    fixed = evaluated_episodes(run, tmp_path / "e1", "--torch-threads", "1", "--fixed-threads")
+    flips = flip_every_call(monkeypatch)
+    flipping = evaluated_episodes(run, tmp_path / "e2", "--torch-threads", "2")
+    assert next(flips) > 20  # every decision went through the chooser
+    assert fixed == flipping
+    assert evaluate_main(["--run", str(run), "--torch-threads", "-1"]) == 2

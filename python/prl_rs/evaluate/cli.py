@@ -179,7 +179,30 @@ def build_parser() -> argparse.ArgumentParser:
         help="episodes per batch (default all cases in one batch)",
     )
     out.add_argument("--threads", type=int, default=0, help="simulator threads (0 = all)")
+    out.add_argument(
+        "--torch-threads",
+        type=int,
+        default=0,
+        help="torch threads for a trained agent's decisions (0 = torch's default); each "
+        "decision runs at 1 or this many, whichever is faster under the machine's current "
+        "load (two threads collapse on a busy machine); the actions are the same either way",
+    )
+    out.add_argument(
+        "--fixed-threads",
+        action="store_true",
+        help="always --torch-threads threads, without timing (train.adaptive_threads = false)",
+    )
     return p
+
+
+def _thread_chooser(args):
+    """What sets torch's threads for each decision of a trained agent (train/threads.py)."""
+    import torch
+
+    from prl_rs.train.threads import DECISION_MIN_ENVS, ThreadChooser
+
+    n = args.torch_threads or torch.get_num_threads()
+    return ThreadChooser(n, min_units=DECISION_MIN_ENVS, adaptive=not args.fixed_threads)
 
 
 def _int_list(text: str, name: str) -> list[int]:
@@ -258,7 +281,9 @@ def _sources(args) -> list[_Source]:
         def make(cfg, run_dir=run_dir):
             from prl_rs.policies import load_agent
 
-            return _check_agent(load_agent(run_dir), cfg, run_dir)
+            agent = _check_agent(load_agent(run_dir), cfg, run_dir)
+            agent.threads = _thread_chooser(args)
+            return agent
 
         out.append(
             _Source(
@@ -480,6 +505,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     console = Console()
     try:
+        if args.torch_threads < 0:
+            raise ValueError(f"--torch-threads must be >= 0, got {args.torch_threads}")
         if args.list_models:
             return cmd_list_models(console)
         if args.model:

@@ -26,6 +26,7 @@ prediction.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from typing import Any
 
 import numpy as np
@@ -74,6 +75,10 @@ class ValueAgent:
     * ``env_config``: the simulator config the network was trained with.
     * ``track_predictor``: with ``predictor = "learned"``, the
       ``prl_rs.predict.model.TrackPredictor`` whose next positions the lookahead uses.
+    * ``threads``: None (torch's current thread count), or an object whose
+      ``timed(units)`` context manager sets torch's threads for one decision's
+      scoring (``prl_rs.train.threads.ThreadChooser``; units = active envs).
+      It sets only the speed: the actions do not depend on torch's thread count.
     """
 
     def __init__(
@@ -106,6 +111,7 @@ class ValueAgent:
         self.track: np.ndarray | None = None  # (N, k, H, 2) observed positions, learned only
         self._radius: np.ndarray | None = None  # (N, H) observed radii of the newest frame
         self.last_attention: np.ndarray | None = None
+        self.threads: Any = None
         self.robot_hist: torch.Tensor | None = None
         self.human_hist: torch.Tensor | None = None
         self._fresh = np.zeros(0, dtype=bool)
@@ -221,7 +227,8 @@ class ValueAgent:
         rows = np.flatnonzero(active)
         attention = None
         if rows.size:
-            q, _ = self.q_values(env, rows)
+            with nullcontext() if self.threads is None else self.threads.timed(int(rows.size)):
+                q, _ = self.q_values(env, rows)
             best = torch.argmax(q, dim=1).numpy()
             actions[rows] = best
             if rng is not None:

@@ -43,7 +43,7 @@ RESERVED = {
 }
 # Evaluator flags the sweep passes itself (namespace attribute -> its default).
 EVAL_OWNED = {"run": None, "policy": None, "compare": None, "render": None, "out": None,
-              "threads": 0}
+              "threads": 0, "torch_threads": 0}
 NAME_RE = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9._-]*$")  # names a directory
 
 
@@ -225,9 +225,10 @@ def _check_eval_flags(name: str, flags: list[str]) -> None:
         raise ValueError(f"eval.{name}: {lines[-1] if lines else 'bad flags'} "
                          f"(flags {flags})") from None
     for attr, default in EVAL_OWNED.items():
-        value = getattr(ns, attr)
+        value = getattr(ns, attr, default)  # an evaluator of before a flag lacks it
         if (value != [Path("RUN")]) if attr == "run" else (value != default):
-            raise ValueError(f"eval.{name}: --{attr} is set by the sweep; drop it from {flags}")
+            flag = "--" + attr.replace("_", "-")
+            raise ValueError(f"eval.{name}: {flag} is set by the sweep; drop it from {flags}")
 
 
 def _evals(value: Any) -> dict[str, list[str]]:

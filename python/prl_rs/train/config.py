@@ -30,9 +30,10 @@ DEFAULTS: dict[str, Any] = {
         "train_seed_start": 2000,  # CrowdNav: training episodes use seeds 2000, 2001, ...
         "torch_threads": 2,
         "sim_threads": 2,
-        # Rollout scoring and TD-target passes run at 1 or torch_threads threads,
-        # whichever a running timing finds faster (train/threads.py): two OpenMP threads
-        # collapse on a busy machine. Speed only: the result is the same either way.
+        # Candidate scoring (rollouts, validation) and TD-target passes run at 1 or
+        # torch_threads threads, whichever a running timing finds faster
+        # (train/threads.py): two OpenMP threads collapse on a busy machine. Speed
+        # only: the result is the same either way.
         "adaptive_threads": True,
         # Only with rl.replay_timeouts: bootstrap a timeout's last step from V(next)
         # instead of treating it as terminal (CrowdNav never stores timeouts at all).

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -16,7 +18,8 @@ FIELDS = "succ {task.fields[success]:.2f}  coll {task.fields[collision]:.2f}  " 
 
 
 class Display:
-    """A no-op when disabled (tests, non-interactive runs with train.progress = false)."""
+    """Disabled (tests, non-interactive runs with train.progress = false): no bars,
+    and log lines go to stderr as plain text, so that a sweep trial's log keeps them."""
 
     def __init__(self, enabled: bool):
         self.progress = None
@@ -63,3 +66,5 @@ class Display:
     def log(self, text: str) -> None:
         if self.progress is not None:
             self.progress.console.log(text)
+        else:
+            print(text, file=sys.stderr, flush=True)

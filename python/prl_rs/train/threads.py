@@ -34,6 +34,8 @@ import torch
 WINDOW = 5  # the latest calls at the best count, the probe's reference
 PROBE_CALLS = 3  # a probe's calls at the other count; the first warms its threads, uncounted
 SWITCH_BELOW = 0.85  # a probe must be this much cheaper than the current best to win
+# Decisions of fewer envs are too little work to time or to split between threads.
+DECISION_MIN_ENVS = 8
 
 
 @contextmanager

@@ -63,7 +63,7 @@ from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
-from prl_rs.train.threads import ThreadChooser, torch_threads
+from prl_rs.train.threads import DECISION_MIN_ENVS, ThreadChooser, torch_threads
 
 
 class StopTraining(Exception):
@@ -160,10 +160,12 @@ class Trainer:
         frame_dim = 9 + self.env_cfg["num_humans"] * self.human_dim
         self.fast = tc["fast_updates"]
         self.grad = ParallelGrad(self.model, tc["grad_workers"]) if self.fast else None
-        # Rollout scoring and TD-target passes: 1 or torch_threads threads, whichever
-        # is faster under the machine's load (train/threads.py; the result is the same).
+        # Candidate scoring (rollouts, validation) and TD-target passes: 1 or torch_threads
+        # threads, whichever is faster under the machine's load (train/threads.py; the
+        # result is the same).
         adaptive = tc["adaptive_threads"]
-        self.act_threads = ThreadChooser(tc["torch_threads"], min_units=8, adaptive=adaptive)
+        self.act_threads = ThreadChooser(tc["torch_threads"], min_units=DECISION_MIN_ENVS,
+                                         adaptive=adaptive)
         self.target_threads = ThreadChooser(tc["torch_threads"], min_units=TARGET_CHUNK // 2,
                                             adaptive=adaptive)
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
@@ -186,6 +188,7 @@ class Trainer:
         self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
                                 self.cfg["rl"]["predictor"], policy,
                                 value_states=self.cfg["rl"]["value_states"])
+        self.agent.threads = self.act_threads  # rollouts and validation alike
         if self.track_predictor is not None:
             self.agent.track_predictor = predict_model.from_payload(self.track_predictor)
         self._write_config()
@@ -445,9 +448,7 @@ class Trainer:
         self.model.eval()
 
         def act_step(robot, humans):
-            with self.act_threads.timed(int(np.count_nonzero(env.active()))):
-                actions = self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng)
-            env.step_discrete(actions)
+            env.step_discrete(self.agent.act(env, (robot, humans), epsilon=eps, rng=self.rng))
 
         t0 = time.perf_counter()
         rnd = rollout.run_round(env, seeds, act_step, self.max_steps)
@@ -508,7 +509,7 @@ class Trainer:
         show = tc["progress"] if progress is None else progress
         try:
             with Display(show) as display:
-                for message in self.warnings:
+                for message in self.warnings if show else ():  # else warnings.warn's alone
                     display.log(f"warning: {message}")
                 if self.phase == "il":
                     self.imitation(display)
@@ -544,7 +545,7 @@ class Trainer:
                 if len(self.act_threads.options) > 1:
                     display.log("torch threads (train.adaptive_threads), calls at "
                                 f"{self.act_threads.options[0]} / 1: "
-                                f"rollout scoring {self.act_threads.summary()}, "
+                                f"candidate scoring {self.act_threads.summary()}, "
                                 f"TD targets {self.target_threads.summary()}")
                 return "done"
         finally:
