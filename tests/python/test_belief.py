@@ -14,8 +14,8 @@ from prl_rs.policies.agent import ValueAgent
 from prl_rs.policies.belief import BeliefRL
 from prl_rs.policies.networks import make_network
 from prl_rs.policies.prl import PRL
-from prl_rs.policies.state import PAIR_FEATURES, transform
-from prl_rs.train.config import DEFAULTS, build_config
+from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES, transform
+from prl_rs.train.config import DEFAULTS, build_config, stored
 from prl_rs.train.trainer import Trainer, make_env
 
 torch.manual_seed(0)
@@ -40,9 +40,11 @@ def tiny(*sets):
 
 # ---- the network -------------------------------------------------------------------
 
+@pytest.mark.parametrize("newest_frame", ["track", "beside"])
 @pytest.mark.parametrize("cell", ["gru", "lstm"])
-def test_shapes_and_gradients_reach_every_parameter(cell):
-    model = BeliefRL(history=4, cell=cell)
+def test_shapes_and_gradients_reach_every_parameter(cell, newest_frame):
+    model = BeliefRL(history=4, cell=cell, newest_frame=newest_frame)
+    assert (model.combine is not None) == (newest_frame == "beside")
     v = model(feats(batch=6))
     assert v.shape == (6,) and model.last_weights.shape == (6, 5)
     v.sum().backward()
@@ -50,14 +52,16 @@ def test_shapes_and_gradients_reach_every_parameter(cell):
         assert p.grad is not None and p.grad.abs().sum() > 0, name
 
 
-def test_value_is_invariant_to_one_order_of_the_humans_across_frames():
-    model = BeliefRL()
+@pytest.mark.parametrize("newest_frame", ["track", "beside"])
+def test_value_is_invariant_to_one_order_of_the_humans_across_frames(newest_frame):
+    model = BeliefRL(newest_frame=newest_frame)
     x = feats(batch=4, seed=1)
     perm = torch.tensor([3, 0, 4, 1, 2])
     assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
 
 
-def test_value_reads_identity_where_prl_does_not():
+@pytest.mark.parametrize("newest_frame", ["track", "beside"])
+def test_value_reads_identity_where_prl_does_not(newest_frame):
     # Another order of the humans in each frame breaks every track: Belief-RL's value
     # changes, while P-RL, which pools each frame before its memory, cannot tell.
     # An untrained value head is nearly flat (values ~0.08, the change ~1e-5), so the
@@ -67,14 +71,16 @@ def test_value_reads_identity_where_prl_does_not():
     orders = [torch.tensor(o) for o in ([0, 1, 2, 3, 4], [4, 2, 0, 1, 3], [1, 3, 4, 0, 2],
                                         [2, 0, 3, 4, 1])]
     shuffled = torch.stack([x[:, t, orders[t]] for t in range(4)], dim=1)
-    belief, prl = BeliefRL(), PRL(history=4)
+    belief, prl = BeliefRL(newest_frame=newest_frame), PRL(history=4)
     assert not torch.allclose(belief(x), belief(shuffled), rtol=0, atol=1e-7)
     assert torch.allclose(prl(x), prl(shuffled), rtol=0, atol=1e-7)
 
 
-@pytest.mark.parametrize(("cell", "history"), [("gru", 4), ("lstm", 4), ("gru", 2), ("gru", 1)])
-def test_candidates_match_full_forward(cell, history):
-    model = BeliefRL(history=history, cell=cell)
+@pytest.mark.parametrize(("cell", "history", "newest_frame"), [
+    ("gru", 4, "track"), ("lstm", 4, "track"), ("gru", 2, "track"), ("gru", 1, "track"),
+    ("gru", 4, "beside"), ("lstm", 4, "beside"), ("gru", 2, "beside")])
+def test_candidates_match_full_forward(cell, history, newest_frame):
+    model = BeliefRL(history=history, cell=cell, newest_frame=newest_frame)
     n, a, h = 3, 7, 5
     hist = feats(batch=n, k=history - 1, seed=3)
     cand = feats(batch=n * a, k=1, seed=4).reshape(n, a, h, PAIR_FEATURES)
@@ -87,6 +93,25 @@ def test_candidates_match_full_forward(cell, history):
     assert torch.allclose(fast, slow, atol=1e-5)
     assert weights.shape == (n, a, h)
     assert torch.allclose(weights.reshape(n * a, h), model.last_weights, atol=1e-5)
+
+
+@pytest.mark.parametrize("cell", ["gru", "lstm"])
+def test_beside_the_memory_holds_observed_frames_only(cell):
+    # "beside": the recurrent cell reads the k-1 frames before the newest, never the
+    # newest (a lookahead's candidate frame), which enters after it.
+    model = BeliefRL(history=4, cell=cell, newest_frame="beside")
+    seen = []
+    model.rnn.register_forward_hook(lambda mod, args, out: seen.append(args[0].shape[1]))
+    x = feats(batch=3, seed=5)
+    v = model(x)
+    hist, cand = x[:, :-1], x[:, -1:]
+    model.value_candidates(hist, cand)
+    assert seen == [3, 3]
+    # The newest frame still moves the value, through the combine MLP.
+    moved = x.clone()
+    moved[:, -1, :, ROBOT_FEATURES] += 0.5  # every human's x in the newest frame
+    assert not torch.allclose(model(moved), v, rtol=0, atol=1e-7)
+    assert torch.equal(model(x), v)
 
 
 def test_wrong_history_is_a_clear_error():
@@ -120,10 +145,26 @@ def test_a_network_built_for_five_humans_accepts_ten():
     ("belief.history=0", "belief.history must be > 0"),
     ("belief.hidden=0", "belief.hidden must be > 0"),
     ("belief.hiden=8", "unknown config key 'belief.hiden'"),
+    ("belief.newest_frame=middle", "belief.newest_frame must be one of"),
 ])
 def test_bad_config_names_the_key(item, message):
     with pytest.raises(ValueError, match=message):
         build_config("quick", [item])
+
+
+def test_beside_needs_a_frame_before_the_newest():
+    with pytest.raises(ValueError, match=r"belief\.history must be >= 2 with belief\.newest_frame"):
+        build_config("quick", ["belief.newest_frame=beside", "belief.history=1"])
+    with pytest.raises(ValueError, match=r"belief\.history must be >= 2"):
+        BeliefRL(history=1, newest_frame="beside")
+
+
+def test_newest_frame_is_written_to_a_run_config_only_beside(tmp_path):
+    # A "track" run's config.toml (and so its identity digest) reads as before the key.
+    for sets, written in (((), False), (("belief.newest_frame=beside",), True)):
+        cfg, _ = build_config("quick", list(sets))
+        table = stored(cfg)["belief"]
+        assert ("newest_frame" in table, "combine_dims" in table) == (written, written)
 
 
 def test_bad_network_settings_name_the_key():
@@ -232,6 +273,18 @@ def test_trains_loads_and_evaluates(tmp_path):
                           "--scenario", "mixed", "--out", str(tmp_path / "h10")]) == 0
     data = json.loads((tmp_path / "h10" / "metrics.json").read_text())
     assert data["env_config"]["num_humans"] == 10 and data["env_config"]["scenario"] == "mixed"
+
+
+def test_trains_beside_resumes_and_evaluates(tmp_path):
+    run = tmp_path / "beside"
+    cfg = tiny("belief.newest_frame=beside", "train.stop_after_rounds=1")
+    assert Trainer("belief", cfg, run).run() == "stopped"
+    cfg = tiny("belief.newest_frame=beside")
+    assert Trainer("belief", cfg, run, resume=True).run() == "done"
+    agent = load_agent(run)
+    assert agent.network.beside and agent.network.combine is not None
+    assert evaluate_main(["--run", str(run), "--cases", "2", "--num-humans", "5",
+                          "--out", str(tmp_path / "e")]) == 0
 
 
 def test_trains_with_shuffled_humans(tmp_path):

@@ -13,6 +13,17 @@ memory holds the crowd, not any one human. Here each human keeps its own:
   beliefs.
 * Value head (MLP): [robot features of the newest frame, pooled belief] -> value.
 
+``newest_frame`` says where the newest frame of a state goes (in the lookahead,
+the candidate's frame: the robot's next state beside the predicted crowd):
+
+* ``"track"`` (default): it is the last step of every human's track, as above.
+* ``"beside"``: the tracks hold only the k-1 frames before it, all observed,
+  and each human's belief is joined to that human's pair features of the
+  newest frame by an MLP (``combine_dims``) before the attention. A static
+  lookahead then never feeds the recurrent memory a frame in which the humans
+  stood still, which no observed track shows; the memory says how each human
+  moved, the newest frame where the robot would be beside them.
+
 Row i of every frame must be the same human: the simulator's stable index,
 which is what a tracker's IDs give a real robot (the env's ``shuffle_humans``
 breaks this on purpose, to measure what identity is worth). Shared weights
@@ -22,7 +33,8 @@ with any number.
 
 ``value_candidates`` runs the track encoder over the k-1 frames all
 candidates share once per env, then one recurrent step per candidate frame
-from that state. ``last_weights`` holds the attention over humans of the latest
+from that state ("beside": no step per candidate; each env's beliefs serve
+all its candidates). ``last_weights`` holds the attention over humans of the latest
 pass: (B, H) from ``forward``, (N, A, H) from ``value_candidates``.
 """
 
@@ -37,6 +49,7 @@ from prl_rs.policies.common import MeanContextScore, ValueNetwork, mlp
 from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES
 
 CELLS = {"gru": nn.GRU, "lstm": nn.LSTM}
+NEWEST_FRAME = ("track", "beside")
 
 
 def _map_state(state, fn):
@@ -53,10 +66,20 @@ class BeliefRL(ValueNetwork):
         hidden: int = 64,
         attention_dims: Sequence[int] = (100, 100, 1),
         decision_dims: Sequence[int] = (150, 100, 100, 1),
+        newest_frame: str = "track",
+        combine_dims: Sequence[int] = (150, 100),
     ):
         super().__init__()
         if history < 1:
             raise ValueError(f"belief.history must be >= 1, got {history}")
+        if newest_frame not in NEWEST_FRAME:
+            raise ValueError(f"belief.newest_frame must be one of {NEWEST_FRAME}, "
+                             f"got {newest_frame!r}")
+        if newest_frame == "beside" and history < 2:
+            raise ValueError("belief.history must be >= 2 with belief.newest_frame = 'beside' "
+                             f"(the tracks are the frames before the newest), got {history}")
+        if newest_frame == "beside" and not combine_dims:
+            raise ValueError("belief.combine_dims needs at least one layer")
         if hidden < 1:
             raise ValueError(f"belief.hidden must be >= 1, got {hidden}")
         if cell not in CELLS:
@@ -66,10 +89,17 @@ class BeliefRL(ValueNetwork):
         if not decision_dims or decision_dims[-1] != 1:
             raise ValueError("belief.decision_dims must end with 1 (the value)")
         self.history = int(history)
+        self.beside = newest_frame == "beside"
         self.embed = mlp(PAIR_FEATURES, embed_dims, last_relu=True)
         self.rnn = CELLS[cell](int(embed_dims[-1]), int(hidden), batch_first=True)
-        self.attention = MeanContextScore(int(hidden), attention_dims)
-        self.decision = mlp(ROBOT_FEATURES + int(hidden), decision_dims)
+        width = int(hidden)  # of what the attention pools per human
+        # Created only "beside", so that a "track" network's parameters are as before.
+        self.combine = None
+        if self.beside:
+            self.combine = mlp(width + PAIR_FEATURES, combine_dims, last_relu=True)
+            width = int(combine_dims[-1])
+        self.attention = MeanContextScore(width, attention_dims)
+        self.decision = mlp(ROBOT_FEATURES + width, decision_dims)
         self.last_weights: torch.Tensor | None = None
 
     def _tracks(self, frames: torch.Tensor) -> torch.Tensor:
@@ -77,8 +107,12 @@ class BeliefRL(ValueNetwork):
         m, j, h = frames.shape[:3]
         return self.embed(frames).transpose(1, 2).reshape(m * h, j, -1)
 
-    def _decide(self, robot: torch.Tensor, beliefs: torch.Tensor) -> torch.Tensor:
-        """Attention over humans of beliefs (..., H, hidden) and the value head."""
+    def _decide(self, newest: torch.Tensor, beliefs: torch.Tensor) -> torch.Tensor:
+        """Attention over humans of beliefs (..., H, hidden) and the value head; newest:
+        the newest frame's pair features (..., H, 13)."""
+        robot = newest[..., 0, :ROBOT_FEATURES]
+        if self.combine is not None:
+            beliefs = self.combine(torch.cat([beliefs, newest], dim=-1))
         weights = torch.softmax(self.attention(beliefs), dim=-1)
         self.last_weights = weights.detach()
         pooled = (weights[..., None] * beliefs).sum(dim=-2)
@@ -91,9 +125,9 @@ class BeliefRL(ValueNetwork):
                 f"got {tuple(features.shape)}"
             )
         b, _, h = features.shape[:3]
-        out, _ = self.rnn(self._tracks(features))
+        out, _ = self.rnn(self._tracks(features[:, :-1] if self.beside else features))
         beliefs = out[:, -1].reshape(b, h, -1)
-        return self._decide(features[:, -1, 0, :ROBOT_FEATURES], beliefs)
+        return self._decide(features[:, -1], beliefs)
 
     def value_candidates(self, history_feats: torch.Tensor, cand: torch.Tensor) -> torch.Tensor:
         n, a, h = cand.shape[:3]
@@ -103,6 +137,10 @@ class BeliefRL(ValueNetwork):
                 f"Belief-RL needs {k - 1} history frames of the candidates' {h} humans, "
                 f"got {tuple(history_feats.shape)}"
             )
+        if self.beside:  # one belief per env and human, the same for every candidate
+            out, _ = self.rnn(self._tracks(history_feats))
+            beliefs = out[:, -1].reshape(n, 1, h, -1).expand(n, a, h, out.shape[-1])
+            return self._decide(cand, beliefs)
         # One step per (candidate, human), batched; each candidate's humans stay together.
         steps = self.embed(cand).reshape(n * a * h, 1, -1)
         if k > 1:
@@ -114,4 +152,4 @@ class BeliefRL(ValueNetwork):
         else:
             out, _ = self.rnn(steps)
         beliefs = out[:, -1].reshape(n, a, h, -1)
-        return self._decide(cand[:, :, 0, :ROBOT_FEATURES], beliefs)
+        return self._decide(cand, beliefs)

@@ -117,6 +117,12 @@ DEFAULTS: dict[str, Any] = {
         "hidden": 64,
         "attention_dims": [100, 100, 1],
         "decision_dims": [150, 100, 100, 1],
+        # Where a state's newest frame (a lookahead's candidate) goes: "track", the
+        # last step of every human's track, or "beside": tracks of the k-1 frames before
+        # it, joined to its pair features by the combine_dims MLP (policies/belief.py).
+        # Both written to a run's config.toml only with "beside".
+        "newest_frame": "track",
+        "combine_dims": [150, 100],
     },
     # Ours: the learned track predictor of rl.predictor = "learned" (docs/design.md,
     # "A learned predictor"), fitted to the imitation demonstrations' observed frames
@@ -140,6 +146,7 @@ RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_ev
 SHIPPED = ("paper", "quick", "crowdnav")
 PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
 BELIEF_CELLS = ("gru", "lstm")  # prl_rs.policies.belief.CELLS (not imported: it needs torch)
+BELIEF_NEWEST_FRAME = ("track", "beside")  # prl_rs.policies.belief.NEWEST_FRAME
 
 
 def _type_ok(value: Any, default: Any) -> bool:
@@ -255,6 +262,13 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["belief"]["cell"] not in BELIEF_CELLS:
         got = cfg["belief"]["cell"]
         raise ValueError(f"belief.cell must be one of {BELIEF_CELLS}, got {got!r}")
+    if cfg["belief"]["newest_frame"] not in BELIEF_NEWEST_FRAME:
+        got = cfg["belief"]["newest_frame"]
+        raise ValueError(f"belief.newest_frame must be one of {BELIEF_NEWEST_FRAME}, "
+                         f"got {got!r}")
+    if cfg["belief"]["newest_frame"] == "beside" and cfg["belief"]["history"] < 2:
+        raise ValueError("belief.history must be >= 2 with belief.newest_frame = 'beside', "
+                         f"got {cfg['belief']['history']}")
     if cfg["il"]["source"] not in ("oracle", "finite_difference"):
         got = cfg["il"]["source"]
         raise ValueError(f"il.source must be 'oracle' or 'finite_difference', got {got!r}")
@@ -311,11 +325,15 @@ def check_predictor(cfg: dict[str, Any]) -> None:
 
 def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     """The config as a run's config.toml holds it: without the [predictor] table unless
-    rl.predictor = "learned" and without rl.value_states while "observed", so that
-    every other run's config (and identity digest) reads as it did before they existed."""
+    rl.predictor = "learned", without rl.value_states while "observed" and without
+    belief.newest_frame and belief.combine_dims while "track", so that every other
+    run's config (and identity digest) reads as it did before they existed."""
     out = dict(cfg)
     if out.get("rl", {}).get("value_states") == "observed":
         out["rl"] = {k: v for k, v in out["rl"].items() if k != "value_states"}
+    if out.get("belief", {}).get("newest_frame") == "track":
+        out["belief"] = {k: v for k, v in out["belief"].items()
+                         if k not in ("newest_frame", "combine_dims")}
     if out.get("rl", {}).get("predictor") != "learned":
         out.pop("predictor", None)
     return out
