@@ -291,3 +291,15 @@ def test_trains_with_shuffled_humans(tmp_path):
     cfg = tiny("env.shuffle_humans=true")
     assert Trainer("belief", cfg, tmp_path).run() == "done"
     assert load_agent(tmp_path).env_config["shuffle_humans"] is True
+
+
+def test_beside_sweep_runs_belief_beside_on_every_row():
+    from prl_rs.sweep.spec import load
+
+    sweep = load("belief_beside")
+    assert len(sweep.trials) == 11  # 3 predictors x 3 seeds, identity ablation x 2 on seed 0
+    assert all(t.policy == "belief" and t.overrides["belief.newest_frame"] == "beside"
+               for t in sweep.trials)
+    assert {t.predictor for t in sweep.trials} == {"static", "constant_velocity", "learned"}
+    shuffled = [t for t in sweep.trials if t.overrides.get("env.shuffle_humans")]
+    assert len(shuffled) == 2 and {t.seed for t in shuffled} == {0}
