@@ -13,6 +13,7 @@ import pytest
 
 from prl_rs import _crowdsim
 from prl_rs.evaluate import compare as cmp
+from prl_rs.evaluate import identity as ident
 from prl_rs.evaluate import report
 from prl_rs.evaluate.cli import main
 from prl_rs.evaluate.evaluation import evaluate_policy, gather
@@ -278,6 +279,23 @@ def test_compare_pools_only_runs_that_differ_in_the_training_seed(tmp_path):
     assert by_label["P-RL (oracle)"]["paper"] is None  # hidden state: not the paper's setting
     assert by_label["P-RL (static, oracle demos)"]["paper"] is None
     assert by_label["SARL (const. vel., full obs.)"]["paper"] is None
+
+
+def test_labels_name_the_ablation_settings_a_run_was_trained_with(tmp_path):
+    base = {"env": {"observability": "partial"}, "rl": {"predictor": "static"},
+            "train": {"seed": 0}}
+
+    def label(policy, **tables):
+        cfg = {t: {**base.get(t, {}), **tables.get(t, {})} for t in {*base, *tables}}
+        return ident.label(ident.run_identity(tmp_path, cfg, policy))
+
+    assert label("belief") == "Belief-RL (static)"
+    assert label("belief", rl={"value_states": "afterstate"}, belief={"newest_frame": "beside"}
+                 ) == "Belief-RL (static, afterstate values, newest frame beside)"
+    # A setting of another policy's table names nothing.
+    assert label("prl", env={"shuffle_humans": True}, rl={"replay_timeouts": True},
+                 belief={"newest_frame": "beside"}
+                 ) == "P-RL (static, timeouts replayed, shuffled rows)"
 
 
 def test_compare_refuses_one_training_seed_twice(tmp_path):

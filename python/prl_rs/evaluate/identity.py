@@ -32,6 +32,17 @@ _NOT_RESULT = {("train", "seed"), ("train", "torch_threads"), ("train", "sim_thr
                ("train", "adaptive_threads")}
 # The trainer's default where a run's config.toml predates the key.
 _TRAIN_DEFAULTS = {"predictor": "constant_velocity"}
+# Also recorded (since 2026-12-17): the settings of the docs' ablations that make
+# another agent of the same method and predictor, as tags for its table label
+# (the digest keeps such runs apart in any case): (policy or None for any, table,
+# key, default, tag).
+VARIANT_KEY = "variant"
+_VARIANTS = (
+    (None, "rl", "value_states", "observed", "{} values"),
+    (None, "rl", "replay_timeouts", False, "timeouts replayed"),
+    (None, "env", "shuffle_humans", False, "shuffled rows"),
+    ("belief", "belief", "newest_frame", "track", "newest frame {}"),
+)
 
 PREDICTOR_LABELS = {"static": "static", "constant_velocity": "const. vel.", "oracle": "oracle",
                     "learned": "learned"}
@@ -60,7 +71,18 @@ def run_identity(run_dir: Path, run_cfg: Mapping[str, Any], policy: str | None) 
         "num_humans": env.get("num_humans"),
         "git_commit": info.get("git_commit", "unknown"),
         DIGEST_KEY: digest.hexdigest()[:16],
+        VARIANT_KEY: variant_tags(run_cfg, policy),
     }
+
+
+def variant_tags(run_cfg: Mapping[str, Any], policy: str | None) -> list[str]:
+    """Label tags of the ablation settings a run's config.toml sets off their default."""
+    tags = []
+    for only, table, key, default, tag in _VARIANTS:
+        value = run_cfg.get(table, {}).get(key, default)
+        if (only is None or only == policy) and value != default:
+            tags.append(tag.format(value))
+    return tags
 
 
 def baseline_identity(policy: str, env_cfg: Mapping[str, Any]) -> dict[str, Any]:
@@ -82,7 +104,7 @@ def identity_of(result: Mapping[str, Any]) -> dict[str, Any] | None:
     """The identity a metrics.json records, or None for files written before it did."""
     if not all(k in result for k in IDENTITY_KEYS):
         return None
-    return {k: result.get(k) for k in (*IDENTITY_KEYS, DIGEST_KEY)}
+    return {k: result.get(k) for k in (*IDENTITY_KEYS, DIGEST_KEY, VARIANT_KEY)}
 
 
 def pool_key(identity: Mapping[str, Any]) -> tuple:
@@ -101,6 +123,7 @@ def label(identity: Mapping[str, Any]) -> str:
         tags.append("full obs.")
     if identity.get("il_source") == "oracle" and identity.get("observability") == "partial":
         tags.append("oracle demos")
+    tags.extend(identity.get(VARIANT_KEY) or ())  # absent from files before 2026-12-17
     return f"{name} ({', '.join(tags)})"
 
 
