@@ -9,7 +9,7 @@ import torch
 from prl_rs.evaluate.cli import main as evaluate_main
 from prl_rs.train import threads as threads_mod
 from prl_rs.train.config import build_config
-from prl_rs.train.threads import PROBE_CALLS, ThreadChooser
+from prl_rs.train.threads import PROBE_CALLS, WINDOW, ThreadChooser
 from prl_rs.train.trainer import Trainer
 
 
@@ -51,6 +51,25 @@ def test_a_change_of_load_is_followed_within_one_probe_interval():
     used = drive(c, lambda n, i: {2: 0.55, 1: 1.0}[n], 1000)  # the load has gone
     back = next(i for i in range(len(used)) if all(n == 2 for n in used[i:i + 50]))
     assert back <= 64 + PROBE_CALLS
+
+
+def test_a_load_that_rises_after_a_long_idle_spell_is_followed_within_a_window():
+    c = ThreadChooser(2)
+    drive(c, lambda n, i: {2: 0.55, 1: 1.0}[n], 20000)  # idle: probes backed off
+    assert c.best == 2 and c.interval == c.max_interval
+    used = drive(c, lambda n, i: {2: 8.0, 1: 1.0}[n], 100)  # two threads lose a core
+    # The slow call, a window at the new level, then a probe that wins: no wait of
+    # max_interval calls at 8x the cost.
+    assert used.index(1) == WINDOW and all(n == 1 for n in used[WINDOW:])
+    assert c.best == 1
+
+
+def test_a_single_slow_call_costs_one_probe_and_keeps_the_count():
+    c = ThreadChooser(2)
+    costs = {2: 0.55, 1: 1.0}
+    drive(c, lambda n, i: costs[n], 5000)
+    used = drive(c, lambda n, i: 5.0 if i == 0 else costs[n], 200)  # one hiccup
+    assert used.count(1) == PROBE_CALLS and c.best == 2
 
 
 def test_noise_within_the_margin_does_not_switch():

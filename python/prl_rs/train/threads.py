@@ -12,8 +12,11 @@ probes the other for a few calls. It compares the probe with the calls just
 before it, per unit of work (rows scored), so that both see the same load and
 about the same batch size. A probe that is clearly faster switches; one that
 is not doubles the wait before the next probe (up to ``max_interval`` calls),
-so a setting that keeps losing costs a few calls in a thousand, and a change
-of load is followed within about ``max_interval`` calls.
+so a setting that keeps losing costs a few calls in a thousand. A call at
+the best count that costs ``SLOWDOWN`` times the recent ones (the load rose)
+starts a probe after a window of calls at the new level, so a busy spell
+after a long idle one costs a few slow calls; a load that falls is followed
+within ``max_interval`` calls (the slower count then is at most 2x slower).
 
 The thread count only sets the speed: the trainer's results do not depend on
 it (tests/python/test_threads.py checks whole runs bit for bit at 1 and 2
@@ -34,6 +37,10 @@ import torch
 WINDOW = 5  # the latest calls at the best count, the probe's reference
 PROBE_CALLS = 3  # a probe's calls at the other count; the first warms its threads, uncounted
 SWITCH_BELOW = 0.85  # a probe must be this much cheaper than the current best to win
+# A call this many times the recent median at the best count: the load rose, so
+# the other count is probed at once instead of after up to max_interval calls
+# (two threads that lose a core run 10-30x slower; one call in 2048 is too late).
+SLOWDOWN = 3.0
 # Decisions of fewer envs are too little work to time or to split between threads.
 DECISION_MIN_ENVS = 8
 
@@ -80,6 +87,10 @@ class ThreadChooser:
 
     def _record(self, threads: int, cost: float) -> None:
         if self.probe is None:
+            if len(self.recent) == WINDOW and cost > SLOWDOWN * statistics.median(self.recent):
+                # Measure the new level at `best` (a full window), then probe.
+                self.recent.clear()
+                self.countdown = 0
             self.recent.append(cost)
             self.countdown -= 1
             return
