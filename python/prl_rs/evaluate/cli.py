@@ -199,10 +199,10 @@ def _thread_chooser(args):
     """What sets torch's threads for each decision of a trained agent (train/threads.py)."""
     import torch
 
-    from prl_rs.train.threads import DECISION_MIN_ENVS, ThreadChooser
+    from prl_rs.train.threads import decision_chooser
 
-    n = args.torch_threads or torch.get_num_threads()
-    return ThreadChooser(n, min_units=DECISION_MIN_ENVS, adaptive=not args.fixed_threads)
+    return decision_chooser(args.torch_threads or torch.get_num_threads(),
+                            adaptive=not args.fixed_threads)
 
 
 def _int_list(text: str, name: str) -> list[int]:

@@ -122,3 +122,9 @@ class ThreadChooser:
     def summary(self) -> str:
         """Calls run at each thread count, most threads first (e.g. '4210 / 37')."""
         return " / ".join(str(self.calls[n]) for n in self.options)
+
+
+def decision_chooser(max_threads: int, adaptive: bool = True) -> ThreadChooser:
+    """The chooser of an agent's candidate scoring (``ValueAgent.threads``; units =
+    active envs), the same in training and in the evaluator."""
+    return ThreadChooser(max_threads, min_units=DECISION_MIN_ENVS, adaptive=adaptive)

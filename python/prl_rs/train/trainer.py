@@ -63,7 +63,7 @@ from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
-from prl_rs.train.threads import DECISION_MIN_ENVS, ThreadChooser, torch_threads
+from prl_rs.train.threads import ThreadChooser, decision_chooser, torch_threads
 
 
 class StopTraining(Exception):
@@ -164,8 +164,7 @@ class Trainer:
         # threads, whichever is faster under the machine's load (train/threads.py; the
         # result is the same).
         adaptive = tc["adaptive_threads"]
-        self.act_threads = ThreadChooser(tc["torch_threads"], min_units=DECISION_MIN_ENVS,
-                                         adaptive=adaptive)
+        self.act_threads = decision_chooser(tc["torch_threads"], adaptive)
         self.target_threads = ThreadChooser(tc["torch_threads"], min_units=TARGET_CHUNK // 2,
                                             adaptive=adaptive)
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
