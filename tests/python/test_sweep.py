@@ -21,7 +21,7 @@ from prl_rs.evaluate.metrics import wilson_interval
 from prl_rs.policies import POLICIES
 from prl_rs.sweep import backends, summary
 from prl_rs.sweep.cli import main
-from prl_rs.sweep.run import _record_or_check
+from prl_rs.sweep.run import _record_or_check, select
 from prl_rs.sweep.spec import load, parse, toml_value, trainable_policies
 from prl_rs.sweep.trial import read_manifest, thread_env
 
@@ -192,6 +192,25 @@ def test_dry_run_splits_the_cpus_between_parallel_trials(tmp_path, capsys):
     assert "train.torch_threads=2" in out and "train.sim_threads=2" in out
     assert "--threads 2" in out and not (tmp_path / "s").exists()
     assert thread_env(2)["OMP_NUM_THREADS"] == "2" and thread_env(2)["MKL_NUM_THREADS"] == "2"
+
+
+def test_only_runs_the_matching_trials_in_the_patterns_order(tmp_path, capsys):
+    f = write_sweep(tmp_path, TINY.replace("seeds = [0]", "seeds = [0, 1]"))
+    trials = load(f).trials
+    assert [t.id for t in select(trials, None)] == [t.id for t in trials]
+    # the patterns' order, each trial once, the sweep's order within a pattern
+    assert [t.id for t in select(trials, ["*-seed1", "prl-*"])] == [
+        "prl-static-partial-seed1", "cadrl-static-partial-seed1", "prl-static-partial-seed0"]
+    assert main(["run", str(f), "--out", str(tmp_path / "s"), "--dry-run",
+                 "--only", "cadrl-*-seed[1]"]) == 0
+    out = capsys.readouterr().out
+    assert "cadrl-static-partial-seed1 (to run)" in out and "seed0" not in out
+    assert "prl-static" not in out
+    # a pattern that matches nothing is a typo: refused before the dir is made
+    assert main(["run", str(f), "--out", str(tmp_path / "s"), "--only", "sarl-*",
+                 "--no-progress"]) == 2
+    assert "--only 'sarl-*' matches no trial" in capsys.readouterr().out
+    assert not (tmp_path / "s").exists()
 
 
 def test_ray_backend_without_ray_says_how_to_install(monkeypatch):
@@ -397,6 +416,19 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path, referenc
     a, b = weights(out, IDS[1]), weights(ref, IDS[1])
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert summary_rows(out) == summary_rows(ref)
+
+
+def test_only_leaves_the_other_trials_unstarted(tmp_path, reference):
+    ref, _ = reference
+    f = write_sweep(tmp_path)
+    out = tmp_path / "sweep"
+    shutil.copytree(ref, out)
+    shutil.rmtree(out / "trials" / IDS[1])  # not started
+    assert main(["run", str(f), "--out", str(out), "--cpus", "1", "--no-progress",
+                 "--only", IDS[0]]) == 0  # done already: nothing to run
+    assert not (out / "trials" / IDS[1]).exists()
+    rows = summary_rows(out)["test"]  # the finished trial, the other one missing
+    assert [(r["method"], r["seeds_done"]) for r in rows] == [("P-RL", 1), ("CADRL", 0)]
 
 
 def test_export_copies_finished_trials_without_checkpoints(tmp_path, made_up_sweep):

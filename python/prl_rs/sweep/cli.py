@@ -12,6 +12,7 @@ EPILOG = """\
 examples:
   python -m prl_rs.sweep run table1 --parallel 2          # the shipped Table 1 sweep
   python -m prl_rs.sweep run my.toml --out runs/my --dry-run
+  python -m prl_rs.sweep run belief --only '*-seed1' --parallel 2   # seed 1 of every row first
   python -m prl_rs.sweep run table1 --backend ray --address auto --parallel 8
   python -m prl_rs.sweep summary runs/sweep-table1
 
@@ -61,6 +62,10 @@ def parser() -> argparse.ArgumentParser:
                    help="accept a sweep file that adds, removes or changes trials that "
                    "have not started in this dir (no trials/<id>/ yet); started trials, "
                    "the config and the eval sets must stay as they were")
+    r.add_argument("--only", action="append", metavar="GLOB", default=None,
+                   help="run only the trials whose id matches this glob (repeatable; "
+                   "e.g. --only 'belief-constant_velocity-partial-seed[12]'), in the "
+                   "order of the patterns; the summary still covers every finished trial")
 
     s = sub.add_parser("summary", help="write and print the summary of a sweep dir",
                        description="Table 1 rows per eval set from a sweep dir (finished "
@@ -103,12 +108,12 @@ def main(argv: list[str] | None = None) -> int:
             from prl_rs.sweep.backends import available_cpus
 
             share = share_of(args.cpus or available_cpus(), args.parallel, args.cpus_per_trial)
-            plan(sweep, out.resolve(), share, console)
+            plan(sweep, out.resolve(), share, console, args.only)
             return 0
         return run_sweep(sweep, out, backend=args.backend, parallel=args.parallel,
                          cpus=args.cpus, cpus_per_trial=args.cpus_per_trial,
                          address=args.address, live=not args.no_progress, console=console,
-                         amend=args.amend)
+                         amend=args.amend, only=args.only)
     except (ValueError, FileNotFoundError) as exc:
         console.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
         return 2

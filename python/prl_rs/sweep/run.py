@@ -9,6 +9,7 @@ continues: finished trials are skipped, unfinished ones resume.
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import json
 import os
 import shlex
@@ -22,7 +23,7 @@ from prl_rs.sweep import spec as spec_mod
 from prl_rs.sweep import summary
 from prl_rs.sweep.backends import make_backend
 from prl_rs.sweep.display import Display
-from prl_rs.sweep.spec import Sweep
+from prl_rs.sweep.spec import Sweep, Trial
 from prl_rs.sweep.trial import Job, eval_command, is_done, train_command
 
 
@@ -96,9 +97,27 @@ def share_of(cpus: int, parallel: int, cpus_per_trial: int | None) -> int:
     return cpus_per_trial or max(1, cpus // parallel)
 
 
-def plan(sweep: Sweep, out: Path, share: int, console: Console) -> None:
+def select(trials: list[Trial], only: list[str] | None) -> list[Trial]:
+    """The trials matching ``only``'s glob patterns (``fnmatch`` on trial ids), in
+    the patterns' order, each once: a way to put some trials first (a row's
+    missing seeds) without another sweep file. None: all, in the sweep's order."""
+    if not only:
+        return list(trials)
+    picked: dict[str, Trial] = {}
+    for pattern in only:
+        hits = [t for t in trials if fnmatch.fnmatchcase(t.id, pattern)]
+        if not hits:
+            raise ValueError(f"--only {pattern!r} matches no trial of this sweep "
+                             "(--dry-run lists their ids)")
+        for t in hits:
+            picked.setdefault(t.id, t)
+    return list(picked.values())
+
+
+def plan(sweep: Sweep, out: Path, share: int, console: Console,
+         only: list[str] | None = None) -> None:
     """--dry-run: each trial's commands, nothing run or written."""
-    for t in sweep.trials:
+    for t in select(sweep.trials, only):
         run_dir = out / "trials" / t.id
         state = "done" if is_done(run_dir, sweep.evals) else "to run"
         console.print(f"[bold]{t.id}[/] ({state})", highlight=False)
@@ -112,27 +131,31 @@ def plan(sweep: Sweep, out: Path, share: int, console: Console) -> None:
 def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int = 1,
               cpus: int | None = None, cpus_per_trial: int | None = None,
               address: str | None = None, live: bool = True,
-              console: Console | None = None, amend: bool = False) -> int:
-    """Run what is left of a sweep; 0 when every trial is done, 1 when some failed."""
+              console: Console | None = None, amend: bool = False,
+              only: list[str] | None = None) -> int:
+    """Run what is left of a sweep (of its trials matching ``only``, in that
+    order); 0 when every trial run is done, 1 when some failed."""
     console = console or Console()
     out = Path(out).resolve()
     if parallel < 1 or (cpus is not None and cpus < 1) or (cpus_per_trial or 1) < 1:
         raise ValueError("--parallel, --cpus and --cpus-per-trial must be >= 1")
+    chosen = select(sweep.trials, only)  # before anything is written: a typo writes nothing
     out.mkdir(parents=True, exist_ok=True)
     with _claim(out):
         # 1. The sweep dir belongs to this sweep.
         _record_or_check(sweep, out, amend)
 
         # 2. Plan: trials marked done are not run again.
-        todo = [t for t in sweep.trials if not is_done(out / "trials" / t.id, sweep.evals)]
-        n_done = len(sweep.trials) - len(todo)
+        todo = [t for t in chosen if not is_done(out / "trials" / t.id, sweep.evals)]
+        n_done = len(chosen) - len(todo)
 
         # 3. Run the rest, each with its CPU share.
         results: dict[str, dict] = {}
         with make_backend(backend, parallel, cpus, address) as runner:
             share = share_of(runner.cpus, parallel, cpus_per_trial)
             jobs = [Job(t, str(out / "trials" / t.id), share, sweep.evals) for t in todo]
-            console.print(f"sweep {sweep.name}: {len(sweep.trials)} trials, {n_done} already "
+            picked = f" ({len(chosen)} chosen by --only)" if only else ""
+            console.print(f"sweep {sweep.name}: {len(sweep.trials)} trials{picked}, {n_done} already "
                           f"done; {runner.name} backend, {parallel} at a time, "
                           f"{share} CPU(s) each; {out}", highlight=False, soft_wrap=True)
 
@@ -142,7 +165,7 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
 
             # (after the backend: ray.init installs its own SIGTERM handler)
             with _sigterm_as_interrupt(), \
-                    Display(len(sweep.trials), n_done, console, live) as display:
+                    Display(len(chosen), n_done, console, live) as display:
                 runner.run(jobs, display.start, on_result, display.tick)
 
         # 4. The summary of everything finished so far.
