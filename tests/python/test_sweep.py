@@ -23,7 +23,7 @@ from prl_rs.sweep import backends, summary
 from prl_rs.sweep.cli import main
 from prl_rs.sweep.run import _record_or_check, select
 from prl_rs.sweep.spec import load, parse, toml_value, trainable_policies
-from prl_rs.sweep.trial import read_manifest, thread_env
+from prl_rs.sweep.trial import _add_cpu, _run, read_manifest, thread_env
 
 TINY = """
 name = "tiny"
@@ -211,6 +211,33 @@ def test_only_runs_the_matching_trials_in_the_patterns_order(tmp_path, capsys):
                  "--no-progress"]) == 2
     assert "--only 'sarl-*' matches no trial" in capsys.readouterr().out
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "wait4"), reason="CPU time comes from wait4")
+def test_a_step_s_cpu_seconds_leave_out_the_time_it_was_stopped(tmp_path):
+    # 0.4 s of CPU, then 0.2 s asleep; stopped for 1.5 s on the way
+    busy = ("import time\nt = time.process_time()\nwhile time.process_time() - t < 0.4: pass\n"
+            "time.sleep(0.2)")
+    pid = []
+    rc, wall, cpu = _run([sys.executable, "-c", busy], tmp_path / "step.log", 1,
+                         lambda p: (pid.append(p), os.kill(p, signal.SIGSTOP),
+                                    time.sleep(1.5), os.kill(p, signal.SIGCONT)))
+    assert rc == 0 and wall >= 1.5 + 0.6
+    assert 0.4 <= cpu < 1.5  # the busy loop and the interpreter's start-up, not the pause
+    rc, _, _ = _run([sys.executable, "-c", "raise SystemExit(3)"], tmp_path / "s.log", 1,
+                    lambda p: None)
+    assert rc == 3  # the exit code still comes through
+    # attempts add up; one without a figure (or from before it was recorded) voids the sum
+    entry = {"seconds": 0.0}
+    _add_cpu(entry, 2.0)
+    _add_cpu(entry, 1.5)
+    assert entry["cpu_seconds"] == 3.5
+    _add_cpu(entry, None)
+    _add_cpu(entry, 1.0)
+    assert entry["cpu_seconds"] is None
+    old = {"seconds": 100.0}  # a manifest written before cpu_seconds existed
+    _add_cpu(old, 1.0)
+    assert old["cpu_seconds"] is None
 
 
 def test_ray_backend_without_ray_says_how_to_install(monkeypatch):
@@ -409,6 +436,9 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path, referenc
     assert ((first / "trial.json").read_text(), (first / "model.pt").stat().st_mtime_ns) == \
         finished  # the finished trial was not run again
     assert read_manifest(second)["attempts"] == 2 and read_manifest(second)["status"] == "done"
+    for m in (read_manifest(first), read_manifest(second)):  # CPU time of every step
+        assert 0 < m["train"]["cpu_seconds"] and all(
+            0 < e["cpu_seconds"] for e in m["evals"].values())
     if mid_training:  # the trainer was run again, with --resume
         assert (second / "train.log").read_text().count("-m prl_rs.train") == 2
     # The same result as the uninterrupted sweep.

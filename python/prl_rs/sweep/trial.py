@@ -121,8 +121,25 @@ def _guarded(cmd: list[str]) -> list[str]:
     return [sys.executable, "-c", _GUARD, str(os.getpid()), *cmd]
 
 
-def _run(cmd: list[str], log_path: Path, threads: int, on_start) -> tuple[int, float]:
-    """Run one step with its output appended to log_path; (exit code, seconds)."""
+def _wait(proc: subprocess.Popen) -> tuple[int, float | None]:
+    """Wait for proc: (exit code, CPU seconds, user + system, of the step's process
+    and the children it waited for). CPU time leaves out time the step was
+    stopped (SIGSTOP) or waited for a core, which its wall time counts; None
+    where the OS has no wait4 or another thread reaped the process first."""
+    if not hasattr(os, "wait4"):
+        return proc.wait(), None
+    try:
+        _, status, usage = os.wait4(proc.pid, 0)
+    except ChildProcessError:  # reaped by Popen.poll (terminate_live) in the meantime
+        return proc.wait(), None
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, usage.ru_utime + usage.ru_stime
+
+
+def _run(cmd: list[str], log_path: Path, threads: int,
+         on_start) -> tuple[int, float, float | None]:
+    """Run one step with its output appended to log_path; (exit code, wall
+    seconds, CPU seconds or None)."""
     t0 = time.time()
     with log_path.open("ab") as log:
         log.write(f"\n$ {shlex.join(cmd)}\n".encode())
@@ -135,11 +152,11 @@ def _run(cmd: list[str], log_path: Path, threads: int, on_start) -> tuple[int, f
             proc.terminate()
         try:
             on_start(proc.pid)
-            rc = proc.wait()
+            rc, cpu = _wait(proc)
         finally:
             with _LIVE_LOCK:
                 LIVE.discard(proc)
-    return rc, time.time() - t0
+    return rc, time.time() - t0, cpu
 
 
 def terminate_live(timeout: float = 10.0) -> None:
@@ -157,6 +174,15 @@ def terminate_live(timeout: float = 10.0) -> None:
             p.kill()
 
 
+def _add_cpu(entry: dict[str, Any], cpu: float | None) -> None:
+    """Add a step's CPU seconds to entry["cpu_seconds"] (call it before adding
+    the wall seconds). None once any attempt's figure is missing (no wait4, the
+    process reaped elsewhere, attempts made before CPU time was recorded), so
+    that a partial sum never poses as the whole."""
+    before = entry.get("cpu_seconds", None if entry.get("seconds") else 0.0)
+    entry["cpu_seconds"] = None if before is None or cpu is None else before + cpu
+
+
 def run_trial(job: Job) -> dict[str, Any]:
     """Run what is left of a trial; returns its final manifest (status done,
     failed or interrupted). Steps that fail do not raise: the manifest says why."""
@@ -169,30 +195,32 @@ def run_trial(job: Job) -> dict[str, Any]:
     m.update(status="running", error=None, host=socket.gethostname(), threads=job.threads,
              attempts=m["attempts"] + 1, attempt_started=time.time())
 
-    def step(stage: str, cmd: list[str], log_name: str, threads: int) -> tuple[bool, float]:
+    def step(stage: str, cmd: list[str], log_name: str,
+             threads: int) -> tuple[bool, float, float | None]:
         if STOP.is_set():
             m.update(status="interrupted", stage=None, pid=None)
             write_manifest(run_dir, m)
-            return False, 0.0
+            return False, 0.0, 0.0
 
         def started(pid: int) -> None:
             m.update(stage=stage, pid=pid)
             write_manifest(run_dir, m)
 
-        rc, seconds = _run(cmd, run_dir / log_name, threads, started)
+        rc, seconds, cpu = _run(cmd, run_dir / log_name, threads, started)
         m["pid"] = None
         if rc != 0:
             status = "interrupted" if STOP.is_set() else "failed"
             m.update(status=status, error=f"{stage} exited with code {rc}; see "
                      f"{run_dir / log_name}")
             write_manifest(run_dir, m)
-        return rc == 0, seconds
+        return rc == 0, seconds, cpu
 
     # 1. Train (or continue training) unless the model is already there.
     if not (m["train"]["done"] and (run_dir / "model.pt").is_file()):
         torch_threads, sim_threads = train_threads(run_dir, job.threads)
-        ok, seconds = step("train", train_command(trial, run_dir, torch_threads, sim_threads),
-                           "train.log", torch_threads)
+        ok, seconds, cpu = step("train", train_command(trial, run_dir, torch_threads,
+                                                       sim_threads), "train.log", torch_threads)
+        _add_cpu(m["train"], cpu)
         m["train"]["seconds"] += seconds
         if not ok:
             write_manifest(run_dir, m)
@@ -204,11 +232,12 @@ def run_trial(job: Job) -> dict[str, Any]:
     for name, flags in job.evals.items():
         if m["evals"].get(name, {}).get("done"):
             continue
-        ok, seconds = step(f"eval {name}", eval_command(run_dir, name, flags, job.threads),
-                           f"eval-{name}.log", job.threads)
+        ok, seconds, cpu = step(f"eval {name}", eval_command(run_dir, name, flags, job.threads),
+                                f"eval-{name}.log", job.threads)
         if not ok:
             return m
-        m["evals"][name] = {"done": True, "seconds": seconds, "flags": flags}
+        m["evals"][name] = {"done": True, "seconds": seconds, "cpu_seconds": cpu,
+                            "flags": flags}
         write_manifest(run_dir, m)
 
     # 3. The done-marker: only now will a rerun skip this trial.
