@@ -469,7 +469,8 @@ def test_export_copies_finished_trials_without_checkpoints(tmp_path, made_up_swe
         fake_trial(sweep, f"prl-static-partial-seed{seed}", 80 + seed, 100, 11.0,
                    policy="prl", predictor="static", train_seed=seed)
         d = sweep / "trials" / f"prl-static-partial-seed{seed}"
-        for name in ("config.toml", "log.csv", "checkpoint.pt", "model.pt"):
+        for name in ("config.toml", "log.csv", "checkpoint.pt", "model.pt", "predictor.json",
+                     "eval-test.log"):
             (d / name).write_text("x")
     # Seed 2 is still running, though its test evaluation is done: the sweep dir's own
     # summary counts it, the export (its trials and its summary) must not.
@@ -486,8 +487,10 @@ def test_export_copies_finished_trials_without_checkpoints(tmp_path, made_up_swe
     assert row["seeds_done"] == 2 and row["pooled_success"]["count"] == 80 + 81
     trial = out / "trials" / "prl-static-partial-seed0"
     assert (trial / "eval-test" / "metrics.json").is_file() and (trial / "log.csv").is_file()
+    assert (trial / "predictor.json").is_file()  # a learned predictor's held-out error
     assert not (trial / "checkpoint.pt").exists()
     assert not (trial / "model.pt").exists()
+    assert not (trial / "eval-test.log").exists()  # a subprocess log, not an eval set
     assert not (out / "trials" / "prl-static-partial-seed2").exists()
     with pytest.raises(ValueError, match="not a sweep dir"):
         export(tmp_path / "out" / "trials", tmp_path / "x")

@@ -2,7 +2,8 @@
 its checkpoints, for committing or sharing.
 
 Copies the sweep's own files (sweep.toml, sweep.json) and, for every finished
-trial, its config.toml, run_info.json, log.csv, trial.json and each eval set's
+trial, its config.toml, run_info.json, log.csv, trial.json (and predictor.json,
+where it learned a predictor) and each eval set's
 metrics.json / metrics.csv / episodes.csv, then writes the summary (summary.md,
 .csv, .json) of what was exported: the sweep dir's own summary also counts the
 finished evaluations of trials still running, which the export leaves out.
@@ -17,7 +18,8 @@ import shutil
 from pathlib import Path
 
 SWEEP_FILES = ("sweep.toml", "sweep.json")
-TRIAL_FILES = ("config.toml", "run_info.json", "log.csv", "trial.json")
+# predictor.json: a learned predictor's fit and its held-out error beside the others'
+TRIAL_FILES = ("config.toml", "run_info.json", "log.csv", "trial.json", "predictor.json")
 EVAL_FILES = ("metrics.json", "metrics.csv", "episodes.csv")
 
 
@@ -46,7 +48,7 @@ def export(sweep_dir: Path, dest: Path) -> list[str]:
         for name in TRIAL_FILES:
             if (trial / name).is_file():
                 shutil.copy2(trial / name, out / name)
-        for ev in sorted(trial.glob("eval-*")):
+        for ev in sorted(d for d in trial.glob("eval-*") if d.is_dir()):  # not eval-<set>.log
             (out / ev.name).mkdir(exist_ok=True)
             for name in EVAL_FILES:
                 if (ev / name).is_file():
