@@ -218,10 +218,9 @@ def test_a_step_s_cpu_seconds_leave_out_the_time_it_was_stopped(tmp_path):
     # 0.4 s of CPU, then 0.2 s asleep; stopped for 1.5 s on the way
     busy = ("import time\nt = time.process_time()\nwhile time.process_time() - t < 0.4: pass\n"
             "time.sleep(0.2)")
-    pid = []
     rc, wall, cpu = _run([sys.executable, "-c", busy], tmp_path / "step.log", 1,
-                         lambda p: (pid.append(p), os.kill(p, signal.SIGSTOP),
-                                    time.sleep(1.5), os.kill(p, signal.SIGCONT)))
+                         lambda p: (os.kill(p, signal.SIGSTOP), time.sleep(1.5),
+                                    os.kill(p, signal.SIGCONT)))
     assert rc == 0 and wall >= 1.5 + 0.6
     assert 0.4 <= cpu < 1.5  # the busy loop and the interpreter's start-up, not the pause
     rc, _, _ = _run([sys.executable, "-c", "raise SystemExit(3)"], tmp_path / "s.log", 1,

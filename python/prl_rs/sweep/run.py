@@ -154,8 +154,8 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
         with make_backend(backend, parallel, cpus, address) as runner:
             share = share_of(runner.cpus, parallel, cpus_per_trial)
             jobs = [Job(t, str(out / "trials" / t.id), share, sweep.evals) for t in todo]
-            picked = f" ({len(chosen)} chosen by --only)" if only else ""
-            console.print(f"sweep {sweep.name}: {len(sweep.trials)} trials{picked}, {n_done} already "
+            by_only = f" ({len(chosen)} chosen by --only)" if only else ""
+            console.print(f"sweep {sweep.name}: {len(sweep.trials)} trials{by_only}, {n_done} already "
                           f"done; {runner.name} backend, {parallel} at a time, "
                           f"{share} CPU(s) each; {out}", highlight=False, soft_wrap=True)
 
