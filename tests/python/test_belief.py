@@ -297,9 +297,12 @@ def test_beside_sweep_runs_belief_beside_on_every_row():
     from prl_rs.sweep.spec import load
 
     sweep = load("belief_beside")
-    assert len(sweep.trials) == 11  # 3 predictors x 3 seeds, identity ablation x 2 on seed 0
+    # 3 predictors x 3 seeds, identity ablation x 2 on seed 0, replay rule x 3 seeds
+    assert len(sweep.trials) == 14
     assert all(t.policy == "belief" and t.overrides["belief.newest_frame"] == "beside"
                for t in sweep.trials)
     assert {t.predictor for t in sweep.trials} == {"static", "constant_velocity", "learned"}
     shuffled = [t for t in sweep.trials if t.overrides.get("env.shuffle_humans")]
     assert len(shuffled) == 2 and {t.seed for t in shuffled} == {0}
+    replay = [t for t in sweep.trials if t.overrides.get("rl.replay_timeouts")]
+    assert [(t.predictor, t.seed) for t in replay] == [("constant_velocity", s) for s in (0, 1, 2)]
