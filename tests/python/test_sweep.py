@@ -460,7 +460,20 @@ def test_only_leaves_the_other_trials_unstarted(tmp_path, reference):
     assert [(r["method"], r["seeds_done"]) for r in rows] == [("P-RL", 1), ("CADRL", 0)]
 
 
-def test_export_copies_finished_trials_without_checkpoints(tmp_path, made_up_sweep):
+def test_an_exported_trial_re_evaluates_to_the_sweep_s_figures(tmp_path, reference):
+    from prl_rs.evaluate.cli import main as evaluate
+    from prl_rs.sweep.export import export
+
+    ref, _ = reference
+    export(ref, tmp_path / "out")
+    trial = tmp_path / "out" / "trials" / IDS[0]
+    assert evaluate(["--run", str(trial), "--cases", "4", "--out", str(tmp_path / "again"),
+                     "--threads", "1"]) == 0
+    again = json.loads((tmp_path / "again" / "metrics.json").read_text())["runs"][0]["metrics"]
+    assert again == eval_metrics(ref, IDS[0])
+
+
+def test_export_copies_finished_trials_and_models_without_checkpoints(tmp_path, made_up_sweep):
     from prl_rs.sweep.export import export
 
     sweep = made_up_sweep
@@ -488,8 +501,11 @@ def test_export_copies_finished_trials_without_checkpoints(tmp_path, made_up_swe
     assert (trial / "eval-test" / "metrics.json").is_file() and (trial / "log.csv").is_file()
     assert (trial / "predictor.json").is_file()  # a learned predictor's held-out error
     assert not (trial / "checkpoint.pt").exists()
-    assert not (trial / "model.pt").exists()
+    assert (trial / "model.pt").read_text() == "x"  # the trained network, for --run
     assert not (trial / "eval-test.log").exists()  # a subprocess log, not an eval set
     assert not (out / "trials" / "prl-static-partial-seed2").exists()
     with pytest.raises(ValueError, match="not a sweep dir"):
         export(tmp_path / "out" / "trials", tmp_path / "x")
+    assert main(["export", str(sweep), str(tmp_path / "light"), "--no-models"]) == 0
+    light = tmp_path / "light" / "trials" / "prl-static-partial-seed0"
+    assert (light / "log.csv").is_file() and not (light / "model.pt").exists()

@@ -74,10 +74,13 @@ def parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("export", help="copy a sweep's results without its checkpoints",
                        description="Copy sweep.toml, the summary and every finished trial's "
-                       "config, run_info, log.csv and eval metrics to DEST (no checkpoints, "
-                       "models or TensorBoard events): the part of a sweep to commit.")
+                       "config, run_info, log.csv, model.pt and eval metrics to DEST (no "
+                       "checkpoints or TensorBoard events): the part of a sweep to commit. "
+                       "An exported trial is a run dir that evaluate --run accepts.")
     e.add_argument("dir", type=Path, help="sweep dir")
     e.add_argument("dest", type=Path, help="destination dir (e.g. results/sweep-table1)")
+    e.add_argument("--no-models", dest="models", action="store_false",
+                   help="leave each trial's model.pt (0.4-0.6 MB) behind")
     return p
 
 
@@ -92,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "export":
             from prl_rs.sweep.export import export
 
-            done = export(args.dir, args.dest)
+            done = export(args.dir, args.dest, models=args.models)
             console.print(f"exported {len(done)} finished trials to {args.dest}")
             return 0
         if args.command == "summary":
