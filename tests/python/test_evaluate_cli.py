@@ -16,6 +16,7 @@ from prl_rs.evaluate import compare as cmp
 from prl_rs.evaluate import identity as ident
 from prl_rs.evaluate import report
 from prl_rs.evaluate.cli import main
+from prl_rs.evaluate.config import resolve_env_config
 from prl_rs.evaluate.evaluation import evaluate_policy, gather
 from prl_rs.evaluate.runner import case_seeds, run_cases
 
@@ -480,6 +481,47 @@ def test_cli_on_a_tiny_training_run(tiny_run, tmp_path):
     # the comparison table finds RUN/eval/metrics.json
     assert main(["--compare", str(tiny_run), "--out", str(tmp_path / "cmp")]) == 0
     assert "| P-RL (const. vel.) |" in (tmp_path / "cmp" / "table1.md").read_text()
+
+
+@needs_env
+def test_no_memory_shows_the_network_only_the_newest_frame(tiny_run, tmp_path, capsys):
+    from prl_rs.policies import load_agent
+
+    # The agent's buffer: the newest frame k times at every step, not only at the start.
+    agent = load_agent(tiny_run)
+    env = _crowdsim.BatchEnv(resolve_env_config({}), 2, 1)
+    for memory in (True, False):
+        agent.memory = memory
+        env.reset(np.array([1000, 1001], dtype=np.uint64))
+        agent.reset(2)
+        for _ in range(4):
+            env.step_discrete(agent.act(env).astype(np.uint32))
+        agent.act(env)
+        newest = np.asarray(env.robot_obs(), dtype=np.float32)
+        frames = agent.robot_hist.numpy()
+        # with memory the frames differ (the robot moved); without, all are the newest
+        assert np.array_equal(frames, np.repeat(newest[:, None], agent.history, 1)) != memory
+        assert np.array_equal(frames[:, -1], newest)
+    # The evaluation: its own row, never pooled with the same run's evaluation with memory.
+    out = tmp_path / "nomem"
+    assert main(["--run", str(tiny_run), "--cases", "4", "--no-memory", "--out", str(out)]) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["memory"] is False and data["label"] == "P-RL (const. vel.) [no memory]"
+    assert main(["--run", str(tiny_run), "--cases", "4", "--out", str(tmp_path / "mem")]) == 0
+    assert "memory" not in json.loads((tmp_path / "mem" / "metrics.json").read_text())
+    rows = cmp.comparison_rows(cmp.load_results([tmp_path / "mem", out]))
+    assert [(r["method"], r["runs"]) for r in rows] == [
+        ("P-RL (const. vel.)", 1), ("P-RL (const. vel.) [no memory]", 1)]
+    # Nothing to drop for a baseline or a one-frame network.
+    assert main(["--policy", "orca", "--cases", "2", "--no-memory",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "--no-memory" in capsys.readouterr().out
+    from types import SimpleNamespace
+
+    from prl_rs.evaluate.cli import _drop_memory
+
+    with pytest.raises(ValueError, match="history 1"):
+        _drop_memory(SimpleNamespace(history=1, memory=True), tmp_path / "sarl")
 
 
 @needs_env

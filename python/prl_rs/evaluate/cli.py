@@ -114,6 +114,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="any env config field, value in TOML syntax (repeatable)",
     )
 
+    abl = p.add_argument_group("test-time ablations (trained agents)")
+    abl.add_argument(
+        "--no-memory",
+        action="store_true",
+        help="the network's frame history is the newest frame repeated at every step, as at "
+        "an episode's start: it sees no motion but the lookahead's predicted step (P-RL, "
+        "LSTM-RL, Belief-RL; a one-frame policy is refused). Measures what its memory is "
+        "worth; the table labels say [no memory]",
+    )
+
     base = p.add_argument_group("baselines")
     base.add_argument(
         "--safety-space",
@@ -246,6 +256,9 @@ class _Source:
 def _sources(args) -> list[_Source]:
     if args.run and args.policy:
         raise ValueError("give either --run or --policy, not both")
+    if args.no_memory and args.policy:
+        raise ValueError(f"--no-memory ablates a trained network's frame history; "
+                         f"--policy {args.policy} has none (give --run or --model)")
     if not args.run and not args.policy:
         raise ValueError("nothing to evaluate: give --run DIR, --policy NAME or --compare DIRS")
     out = []
@@ -283,6 +296,8 @@ def _sources(args) -> list[_Source]:
 
             agent = _check_agent(load_agent(run_dir), cfg, run_dir)
             agent.threads = _thread_chooser(args)
+            if args.no_memory:
+                _drop_memory(agent, run_dir)
             return agent
 
         out.append(
@@ -333,6 +348,13 @@ def _check_agent(agent, cfg: dict[str, Any], run_dir: Path):
                 f"act under {key}={cfg[key]!r} (drop the override)"
             )
     return agent
+
+
+def _drop_memory(agent, run_dir: Path) -> None:
+    if agent.history < 2:
+        raise ValueError(f"--no-memory: {run_dir}'s network reads one frame (history 1), "
+                         "so it has no memory to drop")
+    agent.memory = False
 
 
 def _config_for(src: _Source, args) -> dict[str, Any]:
@@ -448,7 +470,6 @@ def cmd_evaluate(args, console: Console) -> int:
     identity = sources[0].identity or ident.baseline_identity(args.policy, cfg)
     if len(sources) > 1:
         identity = {**identity, "train_seed": [s.identity["train_seed"] for s in sources]}
-    label = args.label or ident.label(identity)
     extra = (
         {
             "policy_args": {
@@ -459,6 +480,9 @@ def cmd_evaluate(args, console: Console) -> int:
         if args.policy == "orca"
         else {}
     )
+    if args.no_memory:
+        extra[cmp.MEMORY_KEY] = False
+    label = args.label or cmp.eval_label(ident.label(identity), extra)
     result = gather(
         runs,
         label=label,

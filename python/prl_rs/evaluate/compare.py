@@ -42,6 +42,15 @@ def find_metrics(path: Path) -> Path:
     )
 
 
+# Written to metrics.json (False) by ``evaluate --no-memory``; absent otherwise.
+MEMORY_KEY = "memory"
+
+
+def eval_label(label: str, result: dict[str, Any]) -> str:
+    """A row label with the test-time ablations of the evaluation itself."""
+    return f"{label} [no memory]" if result.get(MEMORY_KEY) is False else label
+
+
 def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
     """Per-run metrics grouped into rows that may be averaged, in first-seen order.
 
@@ -59,7 +68,7 @@ def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
             raise ValueError(f"{f}: not a prl_rs.evaluate metrics.json (no 'runs')")
         identity = ident.identity_of(result)
         setting = (json.dumps(result.get("env_config"), sort_keys=True),
-                   json.dumps(result.get("seeds"), sort_keys=True))
+                   json.dumps(result.get("seeds"), sort_keys=True), result.get(MEMORY_KEY, True))
         if identity is None:
             method = result.get("method") or result.get("label") or Path(p).name
             key: tuple = ("legacy", str(f))
@@ -67,7 +76,7 @@ def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
             paper_ok = False
         else:
             key = (ident.pool_key(identity), setting)
-            row_label = ident.label(identity)
+            row_label = eval_label(ident.label(identity), result)
             paper_ok = not ident.uses_hidden_state(identity) and identity["observability"] == "partial"
         seeds = identity["train_seed"] if identity else None
         seeds = seeds if isinstance(seeds, list) else [seeds] * len(result["runs"])

@@ -17,6 +17,12 @@ The agent keeps, per env, a tensor of the last ``history`` raw frames
 is filled with copies of that frame. A candidate's state is the newest k-1
 frames plus the candidate next frame.
 
+``memory = False`` (the evaluator's ``--no-memory``; an ablation, never used
+in training) fills the buffer with copies of the newest frame at every step,
+as at an episode's first frame: the network then sees no motion but the
+lookahead's predicted step, which measures what its memory is worth. The
+learned predictor's tracks are kept, so only the network loses its history.
+
 With ``predictor = "learned"`` the agent also keeps each human's observed
 positions over the track predictor's history (``track`` (N, k, H, 2), float64,
 restarted like the frame history) and passes the predictor's next positions
@@ -73,6 +79,8 @@ class ValueAgent:
       action's predicted next frame) behind the latest decision (rows of
       inactive envs are 0); None for the other policies.
     * ``env_config``: the simulator config the network was trained with.
+    * ``memory``: True; False makes every step's frame history the newest frame
+      repeated (an evaluation ablation: what the network's memory is worth).
     * ``track_predictor``: with ``predictor = "learned"``, the
       ``prl_rs.predict.model.TrackPredictor`` whose next positions the lookahead uses.
     * ``threads``: None (torch's current thread count), or an object whose
@@ -115,6 +123,7 @@ class ValueAgent:
         self.robot_hist: torch.Tensor | None = None
         self.human_hist: torch.Tensor | None = None
         self._fresh = np.zeros(0, dtype=bool)
+        self.memory = True
 
     # ---- frame history -------------------------------------------------
     def reset(self, num_envs: int) -> None:
@@ -137,7 +146,7 @@ class ValueAgent:
         k = self.history
         if self.predictor == "learned":
             self._observe_track(np.asarray(humans, dtype=np.float64))
-        if self.robot_hist is None:
+        if self.robot_hist is None or not self.memory:
             self.robot_hist = r[:, None].repeat(1, k, 1)
             self.human_hist = h[:, None].repeat(1, k, 1, 1)
         else:
