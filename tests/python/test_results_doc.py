@@ -1,7 +1,9 @@
-"""docs/RESULTS.md's Table 1 and generalisation table against the committed sweep.
+"""docs/RESULTS.md's tables against the committed sweeps.
 
-Those two tables are written by hand from results/sweep-table1/summary.json;
-this catches a figure mistyped or left stale when the sweep gains trials.
+Table 1 and the generalisation table are written by hand from
+results/sweep-table1/summary.json, the Belief-RL table from
+results/sweep-belief{,_beside}/summary.json; this catches a figure mistyped or
+left stale when a sweep gains trials.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ RESULTS = ROOT / "docs" / "RESULTS.md"
 SUMMARY = ROOT / "results" / "sweep-table1" / "summary.json"
 # the generalisation table's columns, left to right, as eval set names
 GENERALISATION_SETS = ["test", "square", "h10", "visible"]
+BELIEF_HEADING = "### Belief-RL: every finished row"
+BELIEF_SWEEPS = ["belief", "belief_beside"]  # results/sweep-<name>, in the table's order
+BELIEF_OTHER_SETS = ["h10", "mixed", "square", "shuffled"]  # after the test set's columns
 
 
 def table_after(heading: str) -> list[list[str]]:
@@ -36,9 +41,31 @@ def table_after(heading: str) -> list[list[str]]:
     return rows[2:]
 
 
-def finished_rows(set_name: str) -> list[dict]:
-    s = json.loads(SUMMARY.read_text())
+def finished_rows(set_name: str, summary: Path = SUMMARY) -> list[dict]:
+    s = json.loads(summary.read_text())
     return [r for r in s["eval_sets"][set_name]["rows"] if r["seeds_done"]]
+
+
+def belief_table_rows() -> list[list[str]]:
+    """The cells RESULTS.md's Belief-RL table must hold, from the two sweeps' summaries."""
+    rows = []
+    for sweep in BELIEF_SWEEPS:
+        summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
+        test = finished_rows("test", summary)
+        others = {name: finished_rows(name, summary) for name in BELIEF_OTHER_SETS}
+        for i, r in enumerate(test):
+            n, m, p = r["seeds_done"], r["mean"], r["pooled_success"]
+            cells = [r["method"], r["predictor"], sweep, r["overrides"] or "-",
+                     f"{n}/{r['seeds_planned']}", _pm(m["success_rate"], n),
+                     _pm(m["collision_rate"], n), _pm(m["timeout_rate"], n),
+                     _pm(m["nav_time_mean"], n, 2), _ci(p["ci95"], p["rate"])]
+            for name in BELIEF_OTHER_SETS:
+                o = others[name][i]
+                assert (o["predictor"], o["overrides"]) == (r["predictor"], r["overrides"])
+                cells.append(f"{o['mean']['success_rate']['mean']:.3f} "
+                             f"({o['mean']['collision_rate']['mean']:.3f})")
+            rows.append(cells)
+    return rows
 
 
 @pytest.fixture(scope="module")
@@ -72,3 +99,17 @@ def test_generalisation_table_has_the_sweep_s_figures_row_by_row(available):
             m = r["mean"]
             want = f"{m['success_rate']['mean']:.3f} ({m['collision_rate']['mean']:.3f})"
             assert cells[col] == want, f"{cells[0]} ({cells[1]}), {name}: {cells[col]} != {want}"
+
+
+def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
+    doc = table_after(BELIEF_HEADING)
+    want = belief_table_rows()
+    assert len(doc) == len(want), "a row is missing from or extra in RESULTS.md's Belief-RL table"
+    for cells, w in zip(doc, want, strict=True):
+        assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, sweeps {w}"
+
+
+if __name__ == "__main__":  # print the Belief-RL table's rows, to paste into RESULTS.md
+    for cells in belief_table_rows():
+        print("| " + " | ".join(f"`{c}`" if i == 3 and c != "-" else c
+                                 for i, c in enumerate(cells)) + " |")
