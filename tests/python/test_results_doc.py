@@ -101,6 +101,46 @@ def test_generalisation_table_has_the_sweep_s_figures_row_by_row(available):
             assert cells[col] == want, f"{cells[0]} ({cells[1]}), {name}: {cells[col]} != {want}"
 
 
+MEMORY_HEADING = "### What the memory is worth at test time (`evaluate --no-memory`)"
+MEMORY = ROOT / "results" / "memory-ablation"
+
+
+def _rates(path: Path) -> str:
+    m = json.loads(path.read_text())["runs"][0]["metrics"]
+    return (f"{m['success_rate']:.3f} / {m['collision_rate']:.3f} / {m['timeout_rate']:.3f}, "
+            f"{m['nav_time_mean']:.2f} s")
+
+
+def memory_table_rows() -> list[list[str]]:
+    """Per evaluated model: its test-set figures with and without memory, and the change."""
+    rows = []
+    for d in sorted(p for p in MEMORY.iterdir() if p.is_dir() and not p.name.endswith("-mem")):
+        if d.name.endswith("-nomem"):  # a shipped model: both evaluations are here
+            name, with_memory = d.name[:-len("-nomem")], MEMORY / f"{d.name[:-6]}-mem"
+        else:  # a sweep trial: its own test evaluation
+            name = d.name
+            (with_memory,) = (ROOT / "results").glob(f"sweep-*/trials/{name}")
+            with_memory = with_memory / "eval-test"
+        data = json.loads((d / "metrics.json").read_text())
+        assert data["memory"] is False, d
+        ref = json.loads((with_memory / "metrics.json").read_text())
+        assert ref.get("memory", True) and ref["seeds"] == data["seeds"], with_memory
+        change = (data["runs"][0]["metrics"]["success_rate"]
+                  - ref["runs"][0]["metrics"]["success_rate"])
+        label = data["label"].removesuffix(" [no memory]")  # main's labels name every variant
+        rows.append([name, label, _rates(with_memory / "metrics.json"),
+                     _rates(d / "metrics.json"), f"{change:+.3f}"])
+    return rows
+
+
+def test_memory_table_has_the_evaluations_figures(available):
+    doc = table_after(MEMORY_HEADING)
+    want = memory_table_rows()
+    assert len(doc) == len(want)
+    for cells, w in zip(doc, want, strict=True):
+        assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
+
+
 def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
     doc = table_after(BELIEF_HEADING)
     want = belief_table_rows()
@@ -109,7 +149,10 @@ def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
         assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, sweeps {w}"
 
 
-if __name__ == "__main__":  # print the Belief-RL table's rows, to paste into RESULTS.md
+if __name__ == "__main__":  # print the generated tables' rows, to paste into RESULTS.md
     for cells in belief_table_rows():
         print("| " + " | ".join(f"`{c}`" if i == 3 and c != "-" else c
                                  for i, c in enumerate(cells)) + " |")
+    print()
+    for cells in memory_table_rows():
+        print("| " + " | ".join(f"`{c}`" if i == 0 else c for i, c in enumerate(cells)) + " |")

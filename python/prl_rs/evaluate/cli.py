@@ -71,6 +71,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy", choices=sorted(BASELINES), help="non-learned baseline robot instead of a run"
     )
     what.add_argument(
+        "--weight-drift",
+        action="store_true",
+        help="instead of evaluating: how far each module of each --run's network moved from "
+        "its initialization (rebuilt from the run's training seed), e.g. whether P-RL's "
+        "LSTM and frame attention learned at all; writes weight_drift.json to --out if given",
+    )
+    what.add_argument(
         "--compare",
         nargs="+",
         type=Path,
@@ -525,6 +532,33 @@ def cmd_list_models(console: Console) -> int:
     return 0
 
 
+def cmd_weight_drift(args, console: Console) -> int:
+    import json
+
+    from rich.table import Table
+
+    from prl_rs.policies.drift import module_drift
+
+    if not args.run:
+        raise ValueError("--weight-drift needs --run DIR (or --model NAME)")
+    report_ = {}
+    for run_dir in args.run:
+        rows = module_drift(run_dir)
+        report_[str(run_dir)] = rows
+        table = Table(title=f"{run_dir}: change from the initialization")
+        for col in ("module", "parameters", "|initial|", "|trained - initial|", "relative"):
+            table.add_column(col, justify="left" if col == "module" else "right")
+        for r in rows:
+            table.add_row(r["module"], str(r["params"]), f"{r['init_norm']:.3f}",
+                          f"{r['change_norm']:.4f}", f"{r['relative']:.4f}")
+        console.print(table)
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "weight_drift.json").write_text(json.dumps(report_, indent=1) + "\n")
+        console.print(f"wrote {args.out / 'weight_drift.json'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     console = Console()
@@ -539,6 +573,8 @@ def main(argv: list[str] | None = None) -> int:
             from prl_rs.evaluate.models import model_dir
 
             args.run = [model_dir(args.model)]
+        if args.weight_drift:
+            return cmd_weight_drift(args, console)
         if args.compare:
             if args.run or args.policy:
                 raise ValueError("--compare takes eval/run dirs only; drop --run/--policy")
