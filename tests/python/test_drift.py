@@ -51,7 +51,7 @@ def test_drift_of_a_trained_run_and_of_its_initialization(tmp_path):
 
 
 def test_drift_needs_a_run_dir(tmp_path, capsys):
-    with pytest.raises(FileNotFoundError, match="model.pt"):
+    with pytest.raises(FileNotFoundError, match=r"model\.pt"):
         module_drift(tmp_path)
     assert evaluate_main(["--weight-drift", "--policy", "orca"]) == 2
     assert "--weight-drift needs --run" in capsys.readouterr().out
