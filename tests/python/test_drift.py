@@ -27,6 +27,11 @@ def test_the_rebuilt_initialization_is_the_trainer_s(policy, tmp_path):
     assert all(torch.equal(started[k], rebuilt[k]) for k in started)
     other = initial_network(policy, cfg[policy], 4).state_dict()  # the seed matters
     assert not all(torch.equal(started[k], other[k]) for k in started)
+    torch.manual_seed(7)
+    expected = torch.rand(3)
+    torch.manual_seed(7)
+    initial_network(policy, cfg[policy], 3)
+    assert torch.equal(torch.rand(3), expected)  # the caller's random state is untouched
 
 
 def test_drift_of_a_trained_run_and_of_its_initialization(tmp_path):
@@ -44,6 +49,12 @@ def test_drift_of_a_trained_run_and_of_its_initialization(tmp_path):
     payload["state_dict"] = initial_network("prl", cfg["prl"], 1).state_dict()
     torch.save(payload, run / "model.pt")
     assert all(r["change_norm"] == 0 for r in module_drift(run))
+    payload["state_dict"].pop("lstm.weight_hh_l0")  # a network of other code
+    torch.save(payload, run / "model.pt")
+    with pytest.raises(ValueError, match="network code changed"):
+        module_drift(run)
+    payload["state_dict"] = initial_network("prl", cfg["prl"], 1).state_dict()
+    torch.save(payload, run / "model.pt")
     # The CLI writes the same figures.
     assert evaluate_main(["--weight-drift", "--run", str(run), "--out", str(tmp_path / "o")]) == 0
     written = json.loads((tmp_path / "o" / "weight_drift.json").read_text())

@@ -22,9 +22,11 @@ from prl_rs.policies.networks import make_network
 
 
 def initial_network(policy: str, network_cfg: dict[str, Any], seed: int) -> torch.nn.Module:
-    """The network the trainer starts from for this policy, config table and seed."""
-    torch.manual_seed(int(seed))
-    return make_network(policy, network_cfg)
+    """The network the trainer starts from for this policy, config table and seed
+    (torch's global random state is left as it was)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(int(seed))
+        return make_network(policy, network_cfg)
 
 
 def module_drift(run_dir: str | Path) -> list[dict[str, Any]]:
@@ -42,6 +44,9 @@ def module_drift(run_dir: str | Path) -> list[dict[str, Any]]:
     payload = torch.load(model, map_location="cpu", weights_only=False)
     init = initial_network(payload["policy"], payload["network"], seed).state_dict()
     trained = payload["state_dict"]
+    if trained.keys() != init.keys() or any(trained[k].shape != w.shape for k, w in init.items()):
+        raise ValueError(f"{model}: its parameters are not those this code builds for "
+                         f"{payload['policy']!r} (the network code changed since the run)")
     rows: dict[str, dict[str, float]] = {}
     for key, w0 in init.items():
         row = rows.setdefault(key.split(".")[0], {"params": 0, "init": 0.0, "change": 0.0})
