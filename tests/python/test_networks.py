@@ -145,6 +145,28 @@ def test_single_frame_candidates_match_forward(policy):
     assert torch.allclose(fast, slow, atol=1e-6)
 
 
+@pytest.mark.parametrize("decision_input", ["joint", "belief"])
+def test_prl_decision_input(decision_input):
+    model = PRL(history=4, decision_input=decision_input)
+    width = model.decision[0].in_features
+    assert width == 6 + (100 if decision_input == "joint" else 0) + 64
+    hist = feats(batch=2, k=3, seed=5)
+    cand = feats(batch=2 * 3, k=1, seed=6).reshape(2, 3, 5, PAIR_FEATURES)
+    seq = torch.cat([hist[:, None].expand(2, 3, 3, 5, PAIR_FEATURES), cand[:, :, None]], 2)
+    slow = model(seq.reshape(6, 4, 5, PAIR_FEATURES))
+    assert torch.allclose(model.value_candidates(hist, cand), slow.reshape(2, 3), atol=1e-5)
+    slow.sum().backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+    # The newest frame reaches a "belief" value through the LSTM only.
+    with torch.no_grad():
+        model.lstm.weight_ih_l0.zero_()
+    x = feats(batch=2, k=4, seed=7)
+    y = x.clone()
+    y[:, -1, :, 6:] += 1.0  # another crowd in the newest frame, the same robot
+    assert torch.allclose(model(x), model(y)) == (decision_input == "belief")
+
+
 def test_prl_history_one():
     model = PRL(history=1, pooling="mean")
     cand = feats(batch=6, seed=4).reshape(2, 3, 5, PAIR_FEATURES)
@@ -158,6 +180,8 @@ def test_bad_network_settings():
         make_network("dqn")
     with pytest.raises(ValueError, match="pooling"):
         make_network("prl", {"pooling": "max"})
+    with pytest.raises(ValueError, match=r"prl\.decision_input must be one of"):
+        make_network("prl", {"decision_input": "eps"})
     with pytest.raises(ValueError, match=r"\[sarl\]"):
         make_network("sarl", {"width": 3})
 
@@ -175,3 +199,28 @@ def test_mean_context_score_is_the_mlp_on_the_concatenation():
     x = torch.randn(3, 5, 6)
     cat = torch.cat([x, x.mean(dim=1, keepdim=True).expand_as(x)], dim=-1)
     assert torch.allclose(score(x), full(cat).squeeze(-1), atol=1e-6)
+
+
+def test_prl_decision_input_reaches_the_run_and_its_label(tmp_path):
+    import tomllib
+
+    from prl_rs.evaluate import identity as ident
+    from prl_rs.policies import load_agent
+    from prl_rs.train.config import build_config, stored
+    from prl_rs.train.trainer import Trainer
+
+    base = ["train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
+            "validation.every_episodes=0", "env.num_humans=2", "il.episodes=4", "il.epochs=1",
+            "rl.episodes=4", "train.parallel_envs=4", "rl.updates_per_episode=1"]
+    cfg, _ = build_config("quick", base)
+    assert "decision_input" not in stored(cfg)["prl"]  # the default: configs read as before
+    with pytest.raises(ValueError, match=r"prl\.decision_input must be one of"):
+        build_config("quick", ["prl.decision_input=eps"])
+    cfg, _ = build_config("quick", [*base, "prl.decision_input=belief"])
+    assert stored(cfg)["prl"]["decision_input"] == "belief"
+    assert Trainer("prl", cfg, tmp_path).run() == "done"
+    assert load_agent(tmp_path).network.joint is False
+    with open(tmp_path / "config.toml", "rb") as f:
+        run_cfg = tomllib.load(f)
+    assert ident.label(ident.run_identity(tmp_path, run_cfg, "prl")) == (
+        "P-RL (const. vel., value head on belief)")

@@ -42,6 +42,7 @@ _VARIANTS = (
     (None, "rl", "replay_timeouts", False, "timeouts replayed"),
     (None, "env", "shuffle_humans", False, "shuffled rows"),
     ("belief", "belief", "newest_frame", "track", "newest frame {}"),
+    ("prl", "prl", "decision_input", "joint", "value head on {}"),
 )
 
 PREDICTOR_LABELS = {"static": "static", "constant_velocity": "const. vel.", "oracle": "oracle",

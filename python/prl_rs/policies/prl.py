@@ -8,7 +8,12 @@
   averages them.
 * Belief module: an LSTM over the last ``history`` frames (oldest first) gives
   h_t; an attention MLP scores each h_t and b = sum softmax(alpha_t) h_t.
-* Decision module (MLP2): [robot features, eps of the newest frame, b] -> value.
+* Decision module (MLP2): [robot features, eps of the newest frame, b] -> value
+  (``decision_input = "joint"``, the paper's Q = V(S_t, b_t)), or [robot
+  features, b] (``"belief"``, ours: the crowd reaches the value only through
+  the LSTM and the frame attention, which "joint" lets the value head bypass:
+  after the paper's schedule its LSTM and attention have barely left their
+  initialization, docs/RESULTS.md "Does the memory matter?").
 
 Each frame is expressed in its own robot-centric frame (the robot's pose at
 that time), so the encoding of a past frame does not depend on the candidate
@@ -29,6 +34,7 @@ from prl_rs.policies.common import MeanContextScore, ValueNetwork, mlp
 from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES
 
 POOLINGS = ("attention", "mean")
+DECISION_INPUTS = ("joint", "belief")
 
 
 class FrameEncoder(nn.Module):
@@ -64,17 +70,23 @@ class PRL(ValueNetwork):
         lstm_hidden: int = 64,
         attention_dims: Sequence[int] = (64, 1),
         decision_dims: Sequence[int] = (150, 100, 100, 1),
+        decision_input: str = "joint",
     ):
         super().__init__()
         if history < 1:
             raise ValueError(f"prl.history must be >= 1, got {history}")
+        if decision_input not in DECISION_INPUTS:
+            raise ValueError(f"prl.decision_input must be one of {DECISION_INPUTS}, "
+                             f"got {decision_input!r}")
+        self.joint = decision_input == "joint"
         if attention_dims[-1] != 1 or decision_dims[-1] != 1:
             raise ValueError("prl.attention_dims and prl.decision_dims must end with 1")
         self.history = int(history)
         self.encoder = FrameEncoder(encoder_dims, pooling, pool_attention_dims)
         self.lstm = nn.LSTM(self.encoder.out_dim, lstm_hidden, batch_first=True)
         self.attention = mlp(lstm_hidden, attention_dims)
-        self.decision = mlp(ROBOT_FEATURES + self.encoder.out_dim + lstm_hidden, decision_dims)
+        newest = self.encoder.out_dim if self.joint else 0
+        self.decision = mlp(ROBOT_FEATURES + newest + lstm_hidden, decision_dims)
         self.last_attention: torch.Tensor | None = None
 
     def _check(self, features: torch.Tensor) -> None:
@@ -92,7 +104,8 @@ class PRL(ValueNetwork):
         weights = torch.softmax(scores, dim=-1)
         belief = (weights[..., None] * hs).sum(dim=-2)
         robot = newest[..., 0, :ROBOT_FEATURES]
-        value = self.decision(torch.cat([robot, eps_new, belief], dim=-1)).squeeze(-1)
+        parts = [robot, eps_new, belief] if self.joint else [robot, belief]
+        value = self.decision(torch.cat(parts, dim=-1)).squeeze(-1)
         return value, weights
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:

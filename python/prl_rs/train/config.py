@@ -106,6 +106,10 @@ DEFAULTS: dict[str, Any] = {
         "lstm_hidden": 64,
         "attention_dims": [64, 1],
         "decision_dims": [150, 100, 100, 1],
+        # What the value head reads besides the belief: "joint", the newest frame's
+        # encoding too (the paper's Q = V(S_t, b_t)), or "belief" (ours: policies/prl.py).
+        # Written to a run's config.toml only with "belief".
+        "decision_input": "joint",
     },
     # Ours, beyond the paper: a belief per human (docs/design.md, "A per-human belief").
     # history and hidden as P-RL's history and lstm_hidden, embed_dims as its MLP1
@@ -147,6 +151,7 @@ SHIPPED = ("paper", "quick", "crowdnav")
 PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
 BELIEF_CELLS = ("gru", "lstm")  # prl_rs.policies.belief.CELLS (not imported: it needs torch)
 BELIEF_NEWEST_FRAME = ("track", "beside")  # prl_rs.policies.belief.NEWEST_FRAME
+PRL_DECISION_INPUTS = ("joint", "belief")  # prl_rs.policies.prl.DECISION_INPUTS
 
 
 def _type_ok(value: Any, default: Any) -> bool:
@@ -262,6 +267,9 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["belief"]["cell"] not in BELIEF_CELLS:
         got = cfg["belief"]["cell"]
         raise ValueError(f"belief.cell must be one of {BELIEF_CELLS}, got {got!r}")
+    if cfg["prl"]["decision_input"] not in PRL_DECISION_INPUTS:
+        got = cfg["prl"]["decision_input"]
+        raise ValueError(f"prl.decision_input must be one of {PRL_DECISION_INPUTS}, got {got!r}")
     if cfg["belief"]["newest_frame"] not in BELIEF_NEWEST_FRAME:
         got = cfg["belief"]["newest_frame"]
         raise ValueError(f"belief.newest_frame must be one of {BELIEF_NEWEST_FRAME}, "
@@ -325,10 +333,13 @@ def check_predictor(cfg: dict[str, Any]) -> None:
 
 def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     """The config as a run's config.toml holds it: without the [predictor] table unless
-    rl.predictor = "learned", without rl.value_states while "observed" and without
-    belief.newest_frame and belief.combine_dims while "track", so that every other
-    run's config (and identity digest) reads as it did before they existed."""
+    rl.predictor = "learned", without rl.value_states while "observed", without
+    belief.newest_frame and belief.combine_dims while "track" and without
+    prl.decision_input while "joint", so that every other run's config (and identity
+    digest) reads as it did before they existed."""
     out = dict(cfg)
+    if out.get("prl", {}).get("decision_input") == "joint":
+        out["prl"] = {k: v for k, v in out["prl"].items() if k != "decision_input"}
     if out.get("rl", {}).get("value_states") == "observed":
         out["rl"] = {k: v for k, v in out["rl"].items() if k != "value_states"}
     if out.get("belief", {}).get("newest_frame") == "track":
