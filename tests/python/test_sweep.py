@@ -111,6 +111,16 @@ def test_shipped_table1_sweep_has_the_seven_rows_on_three_seeds_and_4_eval_sets(
     assert all(t.config == "paper" for t in sweep.trials)
 
 
+def test_shipped_memory_sweep_runs_p_rl_without_the_shortcut_and_without_memory():
+    sweep = load("memory")
+    assert sweep.evals["nomemory"] == ["--no-memory"] and "test" in sweep.evals
+    assert len(sweep.trials) == 6  # 2 predictors x 3 seeds
+    assert all(t.policy == "prl" and t.overrides == {"prl.decision_input": "belief"}
+               for t in sweep.trials)
+    assert {(t.predictor, t.seed) for t in sweep.trials} == {
+        (p, s) for p in ("static", "constant_velocity") for s in (0, 1, 2)}
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
     ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),
