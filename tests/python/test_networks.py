@@ -156,8 +156,11 @@ def test_prl_decision_input(decision_input):
     slow = model(seq.reshape(6, 4, 5, PAIR_FEATURES))
     assert torch.allclose(model.value_candidates(hist, cand), slow.reshape(2, 3), atol=1e-5)
     slow.sum().backward()
+    # The last bias of each attention score adds the same to every score of a softmax,
+    # so its gradient is zero up to rounding.
+    shift_only = {"encoder.score.rest.0.bias", "attention.2.bias"}
     for name, p in model.named_parameters():
-        assert p.grad is not None and p.grad.abs().sum() > 0, name
+        assert p.grad is not None and (name in shift_only or p.grad.abs().sum() > 0), name
     # The newest frame reaches a "belief" value through the LSTM only.
     with torch.no_grad():
         model.lstm.weight_ih_l0.zero_()
