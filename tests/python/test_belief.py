@@ -49,7 +49,10 @@ def test_shapes_and_gradients_reach_every_parameter(cell, newest_frame):
     assert v.shape == (6,) and model.last_weights.shape == (6, 5)
     v.sum().backward()
     for name, p in model.named_parameters():
-        assert p.grad is not None and p.grad.abs().sum() > 0, name
+        # the attention score's last bias shifts every score of the softmax alike: its
+        # gradient is zero up to rounding
+        shift_only = name == "attention.rest.2.bias"
+        assert p.grad is not None and (shift_only or p.grad.abs().sum() > 0), name
 
 
 @pytest.mark.parametrize("newest_frame", ["track", "beside"])

@@ -82,6 +82,12 @@ def net(policy):
     return make_network(policy, {"history": 4} if policy == "prl" else {})
 
 
+def shift_only(name: str, p: torch.Tensor) -> bool:
+    """The last bias of an attention score: it adds the same to every score of a softmax,
+    so its gradient is zero up to rounding."""
+    return name.endswith("bias") and p.numel() == 1 and ("score" in name or "attention" in name)
+
+
 @pytest.mark.parametrize("policy", POLICIES)
 def test_output_shape_and_gradients(policy):
     model = net(policy)
@@ -90,7 +96,7 @@ def test_output_shape_and_gradients(policy):
     assert v.shape == (6,)
     v.sum().backward()
     for name, p in model.named_parameters():
-        assert p.grad is not None and p.grad.abs().sum() > 0, name
+        assert p.grad is not None and (shift_only(name, p) or p.grad.abs().sum() > 0), name
 
 
 @pytest.mark.parametrize("policy", ["cadrl", "sarl", "prl"])
@@ -156,11 +162,8 @@ def test_prl_decision_input(decision_input):
     slow = model(seq.reshape(6, 4, 5, PAIR_FEATURES))
     assert torch.allclose(model.value_candidates(hist, cand), slow.reshape(2, 3), atol=1e-5)
     slow.sum().backward()
-    # The last bias of each attention score adds the same to every score of a softmax,
-    # so its gradient is zero up to rounding.
-    shift_only = {"encoder.score.rest.0.bias", "attention.2.bias"}
     for name, p in model.named_parameters():
-        assert p.grad is not None and (name in shift_only or p.grad.abs().sum() > 0), name
+        assert p.grad is not None and (shift_only(name, p) or p.grad.abs().sum() > 0), name
     # The newest frame reaches a "belief" value through the LSTM only.
     with torch.no_grad():
         model.lstm.weight_ih_l0.zero_()
