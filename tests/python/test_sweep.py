@@ -121,6 +121,18 @@ def test_shipped_memory_sweep_runs_p_rl_without_the_shortcut_and_without_memory(
         (p, s) for p in ("static", "constant_velocity") for s in (0, 1, 2)}
 
 
+def test_shipped_motion_sweep_pairs_the_motion_loss_with_its_absence_on_static():
+    sweep = load("motion")
+    assert sweep.evals["nomemory"] == ["--no-memory"] and "test" in sweep.evals
+    assert len(sweep.trials) == 6  # 2 rows x 3 seeds
+    base = {"belief.newest_frame": "beside", "rl.replay_timeouts": True}
+    assert all(t.policy == "belief" and t.predictor == "static" for t in sweep.trials)
+    rows = {tuple(sorted(t.overrides.items())) for t in sweep.trials}
+    assert rows == {tuple(sorted(base.items())),
+                    tuple(sorted({**base, "belief.motion_loss": 0.1}.items()))}
+    assert [t.seed for t in sweep.trials[:2]] == [0, 0]  # the pair first, seed by seed
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
     ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),

@@ -31,6 +31,16 @@ and set pooling make the value invariant to one permutation of the humans
 applied to every frame alike, and let a network trained with 5 humans run
 with any number.
 
+``motion_loss`` > 0 (ours; docs/design.md, "Teaching the belief motion") adds a
+motion head: an MLP from each human's pooled-over vector (the belief, after
+``combine`` with "beside") to that human's velocity over the coming step, in
+the newest frame's robot-centric axes. The trainer fits it to the velocity
+the next observed frame shows (``train/motion.py``), weighted by
+``motion_loss`` beside the TD error: the value head then reads vectors that
+are made to carry each human's motion, which a static lookahead needs and
+cannot supply. The head adds nothing to the value; with ``motion_loss = 0``
+(default) it does not exist.
+
 ``value_candidates`` runs the track encoder over the k-1 frames all
 candidates share once per env, then one recurrent step per candidate frame
 from that state ("beside": no step per candidate; each env's beliefs serve
@@ -68,6 +78,8 @@ class BeliefRL(ValueNetwork):
         decision_dims: Sequence[int] = (150, 100, 100, 1),
         newest_frame: str = "track",
         combine_dims: Sequence[int] = (150, 100),
+        motion_loss: float = 0.0,
+        motion_dims: Sequence[int] = (100, 2),
     ):
         super().__init__()
         if history < 1:
@@ -88,7 +100,12 @@ class BeliefRL(ValueNetwork):
             raise ValueError("belief.attention_dims must end with 1 (the score)")
         if not decision_dims or decision_dims[-1] != 1:
             raise ValueError("belief.decision_dims must end with 1 (the value)")
+        if not motion_loss >= 0.0:  # also refuses NaN
+            raise ValueError(f"belief.motion_loss must be >= 0, got {motion_loss}")
+        if motion_loss > 0 and (not motion_dims or motion_dims[-1] != 2):
+            raise ValueError("belief.motion_dims must end with 2 (a velocity)")
         self.history = int(history)
+        self.motion_loss = float(motion_loss)
         self.beside = newest_frame == "beside"
         self.embed = mlp(PAIR_FEATURES, embed_dims, last_relu=True)
         self.rnn = CELLS[cell](int(embed_dims[-1]), int(hidden), batch_first=True)
@@ -100,6 +117,8 @@ class BeliefRL(ValueNetwork):
             width = int(combine_dims[-1])
         self.attention = MeanContextScore(width, attention_dims)
         self.decision = mlp(ROBOT_FEATURES + width, decision_dims)
+        # Created only with motion_loss > 0: other networks' parameters stay as before.
+        self.motion = mlp(width, motion_dims) if self.motion_loss > 0 else None
         self.last_weights: torch.Tensor | None = None
 
     def _tracks(self, frames: torch.Tensor) -> torch.Tensor:
@@ -107,27 +126,45 @@ class BeliefRL(ValueNetwork):
         m, j, h = frames.shape[:3]
         return self.embed(frames).transpose(1, 2).reshape(m * h, j, -1)
 
-    def _decide(self, newest: torch.Tensor, beliefs: torch.Tensor) -> torch.Tensor:
-        """Attention over humans of beliefs (..., H, hidden) and the value head; newest:
-        the newest frame's pair features (..., H, 13)."""
-        robot = newest[..., 0, :ROBOT_FEATURES]
+    def _per_human(self, newest: torch.Tensor, beliefs: torch.Tensor) -> torch.Tensor:
+        """What the attention pools per human (..., H, width): the beliefs (..., H, hidden),
+        joined to the newest frame's pair features (..., H, 13) with "beside"."""
         if self.combine is not None:
-            beliefs = self.combine(torch.cat([beliefs, newest], dim=-1))
-        weights = torch.softmax(self.attention(beliefs), dim=-1)
+            return self.combine(torch.cat([beliefs, newest], dim=-1))
+        return beliefs
+
+    def _decide(self, newest: torch.Tensor, per_human: torch.Tensor) -> torch.Tensor:
+        """Attention over humans of ``_per_human``'s vectors and the value head."""
+        robot = newest[..., 0, :ROBOT_FEATURES]
+        weights = torch.softmax(self.attention(per_human), dim=-1)
         self.last_weights = weights.detach()
-        pooled = (weights[..., None] * beliefs).sum(dim=-2)
+        pooled = (weights[..., None] * per_human).sum(dim=-2)
         return self.decision(torch.cat([robot, pooled], dim=-1)).squeeze(-1)
 
-    def forward(self, features: torch.Tensor) -> torch.Tensor:
+    def _check(self, features: torch.Tensor) -> None:
         if features.dim() != 4 or features.shape[1] != self.history:
             raise ValueError(
                 f"Belief-RL needs features (batch, {self.history}, humans, 13), "
                 f"got {tuple(features.shape)}"
             )
+
+    def _states(self, features: torch.Tensor) -> torch.Tensor:
+        """Per-human vectors (B, H, width) of states (B, k, H, 13)."""
         b, _, h = features.shape[:3]
         out, _ = self.rnn(self._tracks(features[:, :-1] if self.beside else features))
-        beliefs = out[:, -1].reshape(b, h, -1)
-        return self._decide(features[:, -1], beliefs)
+        return self._per_human(features[:, -1], out[:, -1].reshape(b, h, -1))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        self._check(features)
+        return self._decide(features[:, -1], self._states(features))
+
+    def value_and_motion(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Values (B,) and the motion head's velocities (B, H, 2) of states (B, k, H, 13)."""
+        if self.motion is None:
+            raise ValueError("this Belief-RL network has no motion head (belief.motion_loss = 0)")
+        self._check(features)
+        per_human = self._states(features)
+        return self._decide(features[:, -1], per_human), self.motion(per_human)
 
     def value_candidates(self, history_feats: torch.Tensor, cand: torch.Tensor) -> torch.Tensor:
         n, a, h = cand.shape[:3]
@@ -140,7 +177,7 @@ class BeliefRL(ValueNetwork):
         if self.beside:  # one belief per env and human, the same for every candidate
             out, _ = self.rnn(self._tracks(history_feats))
             beliefs = out[:, -1].reshape(n, 1, h, -1).expand(n, a, h, out.shape[-1])
-            return self._decide(cand, beliefs)
+            return self._decide(cand, self._per_human(cand, beliefs))
         # One step per (candidate, human), batched; each candidate's humans stay together.
         steps = self.embed(cand).reshape(n * a * h, 1, -1)
         if k > 1:
@@ -152,4 +189,4 @@ class BeliefRL(ValueNetwork):
         else:
             out, _ = self.rnn(steps)
         beliefs = out[:, -1].reshape(n, a, h, -1)
-        return self._decide(cand, beliefs)
+        return self._decide(cand, self._per_human(cand, beliefs))

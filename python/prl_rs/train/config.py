@@ -10,6 +10,7 @@ accepted where a float is expected).
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -127,6 +128,11 @@ DEFAULTS: dict[str, Any] = {
         # Both written to a run's config.toml only with "beside".
         "newest_frame": "track",
         "combine_dims": [150, 100],
+        # Weight of the motion head's loss (each human's observed velocity over the
+        # coming step, from its per-human vector; policies/belief.py, train/motion.py)
+        # beside the TD error; 0: no head. Both written to config.toml only when > 0.
+        "motion_loss": 0.0,
+        "motion_dims": [100, 2],
     },
     # Ours: the learned track predictor of rl.predictor = "learned" (docs/design.md,
     # "A learned predictor"), fitted to the imitation demonstrations' observed frames
@@ -277,6 +283,7 @@ def validate(cfg: dict[str, Any]) -> None:
     if cfg["belief"]["newest_frame"] == "beside" and cfg["belief"]["history"] < 2:
         raise ValueError("belief.history must be >= 2 with belief.newest_frame = 'beside', "
                          f"got {cfg['belief']['history']}")
+    check_motion_loss(cfg)
     if cfg["il"]["source"] not in ("oracle", "finite_difference"):
         got = cfg["il"]["source"]
         raise ValueError(f"il.source must be 'oracle' or 'finite_difference', got {got!r}")
@@ -284,6 +291,22 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ValueError("train.bootstrap_on_timeout = true needs rl.replay_timeouts = true "
                          "(under CrowdNav's rule no timeout reaches the replay memory)")
     check_seed_ranges(cfg)
+
+
+def check_motion_loss(cfg: dict[str, Any]) -> None:
+    weight = cfg["belief"]["motion_loss"]
+    if not (weight >= 0 and math.isfinite(weight)):
+        raise ValueError(f"belief.motion_loss must be a finite number >= 0, got {weight!r}")
+    if weight == 0:
+        return
+    dims = cfg["belief"]["motion_dims"]
+    if not dims or dims[-1] != 2 or any(d < 1 for d in dims):
+        raise ValueError(f"belief.motion_dims must be positive widths ending with 2 (a velocity), "
+                         f"got {dims!r}")
+    if cfg["rl"]["value_states"] != "observed":
+        # The targets are the velocities after an observed state's newest frame.
+        raise ValueError("belief.motion_loss > 0 needs rl.value_states = 'observed', got "
+                         f"{cfg['rl']['value_states']!r}")
 
 
 def check_value_states(cfg: dict[str, Any]) -> None:
@@ -334,7 +357,8 @@ def check_predictor(cfg: dict[str, Any]) -> None:
 def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     """The config as a run's config.toml holds it: without the [predictor] table unless
     rl.predictor = "learned", without rl.value_states while "observed", without
-    belief.newest_frame and belief.combine_dims while "track" and without
+    belief.newest_frame and belief.combine_dims while "track", without
+    belief.motion_loss and belief.motion_dims while 0 and without
     prl.decision_input while "joint", so that every other run's config (and identity
     digest) reads as it did before they existed."""
     out = dict(cfg)
@@ -345,6 +369,9 @@ def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     if out.get("belief", {}).get("newest_frame") == "track":
         out["belief"] = {k: v for k, v in out["belief"].items()
                          if k not in ("newest_frame", "combine_dims")}
+    if out.get("belief", {}).get("motion_loss") == 0:
+        out["belief"] = {k: v for k, v in out["belief"].items()
+                         if k not in ("motion_loss", "motion_dims")}
     if out.get("rl", {}).get("predictor") != "learned":
         out.pop("predictor", None)
     return out

@@ -12,7 +12,9 @@ state transform of every entry's k + 1 frames (state and next frame), computed
 once when the entry is pushed: the transform of a frame depends on that frame
 alone, so a gradient step can gather the features of a batch instead of
 recomputing them for the state and again for the next state. The cache is
-derived data: it is rebuilt from the frames on load, never saved.
+derived data: it is rebuilt from the frames on load, never saved. So is the
+cache of motion targets (``motion``, a function of an entry's newest state
+frame and next frame: ``train/motion.py``), kept only when one is given.
 
 ``value_states`` (``rl.value_states``; docs/design.md, "Learning on the
 lookahead's states") chooses the states an entry yields; the raw frames stored
@@ -57,7 +59,8 @@ def _window(full: torch.Tensor, start: int, k: int, lagged: bool) -> torch.Tenso
 class ReplayMemory:
     def __init__(self, capacity: int, history: int, frame_dim: int,
                  featurize: Callable[[torch.Tensor], torch.Tensor] | None = None,
-                 value_states: str = "observed"):
+                 value_states: str = "observed",
+                 motion: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None):
         self.capacity = int(capacity)
         self.history = int(history)
         if value_states not in VALUE_STATES:
@@ -90,6 +93,11 @@ class ReplayMemory:
         self.is_fixed = torch.zeros(self.capacity, dtype=torch.bool)
         self.featurize = featurize
         self.features: torch.Tensor | None = None  # (capacity, k + 1, H, 13), allocated lazily
+        if motion is not None and value_states != "observed":
+            raise ValueError("motion targets are defined on observed states only "
+                             f"(rl.value_states = 'observed'), got {value_states!r}")
+        self.motion = motion
+        self.motion_cache: torch.Tensor | None = None  # (capacity, H, 2), allocated lazily
         self.position = 0  # next slot to write
         self.size = 0
 
@@ -130,6 +138,11 @@ class ReplayMemory:
         self.size = min(self.capacity, self.size + n)
 
     def _featurize(self, idx: torch.Tensor) -> None:
+        if self.motion is not None:
+            targets = self.motion(self.states[idx, -1], self.next_frames[idx])
+            if self.motion_cache is None:
+                self.motion_cache = torch.zeros(self.capacity, *targets.shape[1:])
+            self.motion_cache[idx] = targets
         if self.featurize is None:
             return
         full = self._full(idx)
@@ -187,6 +200,12 @@ class ReplayMemory:
         if not self.lagged:
             return self.features[idx, 1:]
         return self.features[idx[:, None], self._next_slots[None, :]]
+
+    def motion_targets(self, idx: torch.Tensor) -> torch.Tensor:
+        """Cached motion targets (B, H, 2) of the entries at idx."""
+        if self.motion_cache is None:
+            raise ValueError("this replay memory keeps no motion targets")
+        return self.motion_cache[idx]
 
     def state_dict(self) -> dict:
         n = self.size

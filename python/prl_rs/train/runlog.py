@@ -24,9 +24,14 @@ def _fmt(value: Any) -> str:
 
 
 class RunLog:
-    """``log.csv`` in the run dir; on resume the rows after the checkpoint are dropped."""
+    """``log.csv`` in the run dir; on resume the rows after the checkpoint are dropped.
+    ``extra_columns`` follow ``COLUMNS`` (and go to TensorBoard too): a setting's own
+    scalars, so that every other run's log reads as before."""
 
-    def __init__(self, run_dir: Path, keep_rows: int | None, tensorboard: bool = True):
+    def __init__(self, run_dir: Path, keep_rows: int | None, tensorboard: bool = True,
+                 extra_columns: tuple[str, ...] = ()):
+        self.columns = COLUMNS + list(extra_columns)
+        self.scalars = SCALARS + list(extra_columns)
         self.path = run_dir / "log.csv"
         rows: list[list[str]] = []
         if keep_rows is not None and self.path.exists():
@@ -34,7 +39,7 @@ class RunLog:
                 rows = list(csv.reader(f))[1 : 1 + keep_rows]
         with open(self.path, "w", newline="") as f:
             writer = csv.writer(f)
-            writer.writerow(COLUMNS)
+            writer.writerow(self.columns)
             writer.writerows(rows)
         self.rows = len(rows)
         self.writer = None
@@ -47,10 +52,10 @@ class RunLog:
 
     def write(self, row: dict[str, Any]) -> None:
         with open(self.path, "a", newline="") as f:
-            csv.writer(f).writerow([_fmt(row.get(c, float("nan"))) for c in COLUMNS])
+            csv.writer(f).writerow([_fmt(row.get(c, float("nan"))) for c in self.columns])
         self.rows += 1
         if self.writer is not None:
-            for key in SCALARS:
+            for key in self.scalars:
                 value = row.get(key)
                 if isinstance(value, float) and not math.isnan(value):
                     self.writer.add_scalar(f"{row['phase']}/{key}", value, int(row["episode"]))

@@ -19,6 +19,11 @@ Phases (docs/design.md, "Training protocol"):
    included: ``memory.py``); validation every
    ``validation.every_episodes`` episodes.
 
+Belief-RL with ``belief.motion_loss`` > 0 adds, to every gradient step of both
+phases, that weight times the mean squared error of its motion head against
+the humans' observed velocities over the step after each state
+(``train/motion.py``); ``log.csv`` then has a ``motion_loss`` column.
+
 Gradient steps (``train.fast_updates``, default on): the replay memory caches
 every entry's features, and the TD targets of all the batches of an RL round
 are computed before its first step in a few large target-network passes (the
@@ -60,6 +65,7 @@ from prl_rs.train import faults, rollout
 from prl_rs.train.config import RUN_CONTROL, differences, read_toml, stored
 from prl_rs.train.identity import record_run_info
 from prl_rs.train.memory import ReplayMemory
+from prl_rs.train.motion import observed_velocities
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.progress import Display
 from prl_rs.train.runlog import RunLog
@@ -167,9 +173,13 @@ class Trainer:
         self.act_threads = decision_chooser(tc["torch_threads"], adaptive)
         self.target_threads = ThreadChooser(tc["torch_threads"], min_units=TARGET_CHUNK // 2,
                                             adaptive=adaptive)
+        # Belief-RL's motion head: its loss weight (0: no head, no targets)
+        self.motion_weight = float(self.cfg[policy].get("motion_loss", 0.0))
+        self._motion_losses: list[torch.Tensor] = []  # of the steps since the last log row
         self.memory = ReplayMemory(self.cfg["rl"]["replay_capacity"], self.history, frame_dim,
                                    self.frame_features if self.fast else None,
-                                   self.cfg["rl"]["value_states"])
+                                   self.cfg["rl"]["value_states"],
+                                   self._motion_targets if self.motion_weight else None)
         self.rng = np.random.default_rng(tc["seed"])
         self.optimizer = self._optimizer("il")
         self.phase = "il"  # "il" until imitation is done, then "rl", then "done"
@@ -183,7 +193,8 @@ class Trainer:
         log_rows = None
         if self.resumed:
             log_rows = self._load_checkpoint(torch.load(ckpt_path, weights_only=False))
-        self.log = RunLog(self.run_dir, log_rows)
+        self.log = RunLog(self.run_dir, log_rows,
+                          extra_columns=("motion_loss",) if self.motion_weight else ())
         self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
                                 self.cfg["rl"]["predictor"], policy,
                                 value_states=self.cfg["rl"]["value_states"])
@@ -281,6 +292,9 @@ class Trainer:
         feats = transform_canonical(self.transform, robot, humans)
         return feats.reshape(m, j, *feats.shape[1:])
 
+    def _motion_targets(self, newest: torch.Tensor, following: torch.Tensor) -> torch.Tensor:
+        return observed_velocities(newest, following, self.human_dim, self.time_step)
+
     def _targets(self, idx: torch.Tensor) -> torch.Tensor:
         """TD targets of one batch from raw frames (the path of fast_updates = false)."""
         m = self.memory
@@ -317,23 +331,44 @@ class Trainer:
         return torch_threads(1) if self.fast else nullcontext()
 
     def _gradient_step(self, idx: torch.Tensor, target: torch.Tensor | None = None) -> torch.Tensor:
+        motion = self.memory.motion_targets(idx) if self.motion_weight else None
         if self.fast:
             if target is None:
                 target = self._round_targets(idx[None])[0]
-            return self.grad.step(self.memory.state_features(idx), target, self.optimizer)
+            loss = self.grad.step(self.memory.state_features(idx), target, self.optimizer,
+                                  motion, self.motion_weight)
+            if motion is not None:
+                self._motion_losses.append(self.grad.last_motion_loss)
+            return loss
+        target = self._targets(idx)
+        features = self.features(self.memory.state_frames(idx))
+        if motion is None:
+            value = self.model(features)
+            loss = torch.nn.functional.mse_loss(value, target)
+            objective = loss
         else:
-            target = self._targets(idx)
-            value = self.model(self.features(self.memory.state_frames(idx)))
-        loss = torch.nn.functional.mse_loss(value, target)
+            value, predicted = self.model.value_and_motion(features)
+            loss = torch.nn.functional.mse_loss(value, target)
+            motion_loss = torch.nn.functional.mse_loss(predicted, motion)
+            objective = loss + self.motion_weight * motion_loss
+            self._motion_losses.append(motion_loss.detach())
         self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        objective.backward()
         self.optimizer.step()
         return loss.detach()
 
+    def _motion_loss(self) -> dict:
+        """The motion head's mean loss over the steps since the last call, for a log row."""
+        if not self.motion_weight:
+            return {}
+        losses, self._motion_losses = self._motion_losses, []
+        return {"motion_loss": float(torch.stack(losses).mean()) if losses else float("nan")}
+
     def _stats_row(self, phase: str, episode: int, stats: dict, loss: float,
                    epsilon: float, rollout_s: float = 0.0, learn_s: float = 0.0) -> dict:
+        motion = self._motion_loss() if phase in ("il_train", "rl") else {}
         return {"phase": phase, "round": self.rounds, "episode": episode, **stats,
-                "loss": loss, "epsilon": epsilon,
+                "loss": loss, **motion, "epsilon": epsilon,
                 "wall_time": round(self.elapsed + time.perf_counter() - self.start, 3),
                 "rollout_s": round(rollout_s, 3), "learn_s": round(learn_s, 3)}
 
@@ -560,7 +595,8 @@ def model_payload(policy: str, model: ValueNetwork, cfg: dict[str, Any],
     out = {
         "format": MODEL_FORMAT,
         "policy": policy,
-        "network": cfg[policy],
+        # As config.toml holds it: a setting's keys only where it is not the default.
+        "network": stored(cfg)[policy],
         "state_dict": model.state_dict(),
         "env": cfg["env"],
         "gamma": cfg["train"]["gamma"],

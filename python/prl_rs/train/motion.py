@@ -1,0 +1,40 @@
+"""Targets of Belief-RL's motion head (``belief.motion_loss``): observed velocities.
+
+For a replay entry, each human's velocity over the step after the state's
+newest frame, as the robot observed it: (position in the next frame minus
+position in the newest) / time_step, in the newest frame's robot-centric axes
+(x from the robot to its goal, as ``policies/state.py`` rotates). Positions
+only: under partial observability nothing the robot does not see enters, and
+the next frame is the one the TD target reads anyway.
+
+The axes come from the goal direction as a unit vector (dx / d, dy / d), not
+from atan2 then cos / sin: division and square root round exactly on every
+code path, so an entry's target is the same bit for bit whatever batch it is
+computed in (the cache is rebuilt on resume in other batches than training's).
+"""
+
+from __future__ import annotations
+
+import torch
+
+ROBOT_DIM = 9  # a frame's robot part: [px, py, vx, vy, theta, gx, gy, radius, v_pref]
+
+
+def observed_velocities(newest: torch.Tensor, following: torch.Tensor, human_dim: int,
+                        time_step: float) -> torch.Tensor:
+    """Frames (M, F) and the frames after them (M, F) -> velocities (M, H, 2)."""
+    if newest.shape != following.shape or newest.dim() != 2:
+        raise ValueError(f"frames must be two (M, F) tensors of one shape, got "
+                         f"{tuple(newest.shape)} and {tuple(following.shape)}")
+    m = newest.shape[0]
+    humans_now = newest[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
+    humans_next = following[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
+    vel = (humans_next - humans_now) / time_step  # world axes (M, H, 2)
+    to_goal = newest[:, 5:7] - newest[:, 0:2]
+    gx, gy = to_goal[:, 0:1], to_goal[:, 1:2]
+    dist = torch.sqrt(gx * gx + gy * gy)
+    at_goal = dist == 0  # no goal direction: world axes
+    axis = torch.where(at_goal, torch.tensor([1.0, 0.0]), to_goal / torch.where(at_goal, 1.0, dist))
+    cos_r, sin_r = axis[:, None, 0], axis[:, None, 1]
+    vx, vy = vel[..., 0], vel[..., 1]
+    return torch.stack([vx * cos_r + vy * sin_r, vy * cos_r - vx * sin_r], dim=-1)

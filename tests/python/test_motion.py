@@ -1,0 +1,274 @@
+"""Belief-RL's motion head (belief.motion_loss): targets, network, loss, training."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from prl_rs.policies import load_agent
+from prl_rs.policies.belief import BeliefRL
+from prl_rs.policies.state import transform
+from prl_rs.train import rollout
+from prl_rs.train.config import build_config, stored
+from prl_rs.train.motion import observed_velocities
+from prl_rs.train.parallel_grad import ParallelGrad
+from prl_rs.train.trainer import Trainer, make_env
+
+
+def feats(batch=3, k=4, humans=5, seed=0):
+    """Pair features (batch, k, humans, 13) of random frames."""
+    g = torch.Generator().manual_seed(seed)
+    robot = torch.randn(batch * k, 9, generator=g)
+    robot[:, 7], robot[:, 8] = 0.3, 1.0
+    hum = torch.randn(batch * k, humans, 4, generator=g) * 2
+    hum[..., -1] = 0.3
+    return transform(robot, hum).reshape(batch, k, humans, 13)
+
+
+def tiny(*sets):
+    base = ["train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
+            "validation.every_episodes=0", "env.num_humans=2", "il.episodes=8", "il.epochs=1",
+            "rl.episodes=8", "train.parallel_envs=4", "rl.updates_per_episode=1"]
+    cfg, _ = build_config("quick", base + list(sets))
+    return cfg
+
+
+def frame(robot_xy, goal_xy, humans_xy, theta=0.0, radius=0.3):
+    """A raw frame: robot (9) then humans [px, py, theta, radius]."""
+    robot = [*robot_xy, 0.0, 0.0, 0.0, *goal_xy, 0.3, 1.0]
+    humans = [v for x, y in humans_xy for v in (x, y, theta, radius)]
+    return torch.tensor([robot + humans])
+
+
+# ---- the targets -------------------------------------------------------------------
+
+def test_velocity_is_the_observed_step_in_the_robots_goal_axes():
+    # Goal straight up (+y world): the robot frame's x is world +y, its y world -x.
+    now = frame((0, 0), (0, 4), [(1, 0), (-2, 1)])
+    nxt = frame((0, 0.1), (0, 4), [(1, 0.25), (-1.75, 1)])  # up 0.25 m, right 0.25 m
+    v = observed_velocities(now, nxt, 4, 0.25)
+    assert v.shape == (1, 2, 2)
+    assert torch.allclose(v[0], torch.tensor([[1.0, 0.0], [0.0, -1.0]]), atol=1e-6)
+
+
+def test_velocity_is_the_change_of_the_features_positions_when_the_robot_stands():
+    # The state transform's (px', py') of a human moves by velocity * dt between the two
+    # frames when the robot keeps its place and goal: the head learns in the features' axes.
+    g = torch.Generator().manual_seed(3)
+    m, h = 64, 5
+    now = torch.randn(m, 9 + 4 * h, generator=g) * 3
+    nxt = now.clone()
+    nxt[:, 9:] += torch.randn(m, 4 * h, generator=g) * 0.3
+    v = observed_velocities(now, nxt, 4, 0.25)
+    robot = now[:, :9]
+    pos = [transform(robot, f[:, 9:].reshape(m, h, 4))[..., 6:8] for f in (now, nxt)]
+    assert torch.allclose((pos[1] - pos[0]) / 0.25, v, atol=1e-4)
+
+
+def test_velocity_at_the_goal_is_finite_and_in_world_axes():
+    now = frame((1, 1), (1, 1), [(0, 0)])
+    nxt = frame((1, 1), (1, 1), [(0.5, -0.25)])
+    assert torch.equal(observed_velocities(now, nxt, 4, 0.5)[0], torch.tensor([[1.0, -0.5]]))
+
+
+def test_an_entrys_target_does_not_depend_on_its_batch():
+    # The cache is rebuilt on resume in other batches than training's: bit for bit.
+    g = torch.Generator().manual_seed(0)
+    now, nxt = torch.randn(300, 29, generator=g) * 4, torch.randn(300, 29, generator=g) * 4
+    full = observed_velocities(now, nxt, 4, 0.25)
+    for a, b in ((0, 1), (5, 38), (100, 300)):
+        assert torch.equal(observed_velocities(now[a:b], nxt[a:b], 4, 0.25), full[a:b])
+
+
+def test_targets_refuse_frames_of_other_shapes():
+    with pytest.raises(ValueError, match="frames"):
+        observed_velocities(torch.zeros(2, 13), torch.zeros(3, 13), 4, 0.25)
+
+
+# ---- the network -------------------------------------------------------------------
+
+def test_the_default_network_has_no_motion_head():
+    model = BeliefRL()
+    assert model.motion is None and not any(n.startswith("motion") for n in model.state_dict())
+    with pytest.raises(ValueError, match="no motion head"):
+        model.value_and_motion(feats())
+
+
+@pytest.mark.parametrize("newest_frame", ["track", "beside"])
+def test_motion_head_shapes_value_and_gradients(newest_frame):
+    torch.manual_seed(0)
+    model = BeliefRL(newest_frame=newest_frame, motion_loss=1.0)
+    x = feats(batch=6)
+    value, motion = model.value_and_motion(x)
+    assert value.shape == (6,) and motion.shape == (6, 5, 2)
+    assert torch.equal(value, model(x))  # the head adds nothing to the value
+    (value.sum() + motion.square().sum()).backward()
+    for name, p in model.named_parameters():
+        shift_only = name == "attention.rest.2.bias"  # shifts every softmax score alike
+        assert p.grad is not None and (shift_only or p.grad.abs().sum() > 0), name
+
+
+@pytest.mark.parametrize("newest_frame", ["track", "beside"])
+def test_motion_follows_each_human_when_the_humans_are_reordered(newest_frame):
+    model = BeliefRL(newest_frame=newest_frame, motion_loss=1.0)
+    x = feats(batch=2)
+    perm = torch.tensor([3, 0, 4, 1, 2])
+    _, motion = model.value_and_motion(x)
+    _, permuted = model.value_and_motion(x[:, :, perm])
+    assert torch.allclose(permuted, motion[:, perm], atol=1e-6)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"motion_loss": -1.0}, r"belief\.motion_loss"),
+    ({"motion_loss": float("nan")}, r"belief\.motion_loss"),
+    ({"motion_loss": 1.0, "motion_dims": [10, 3]}, r"belief\.motion_dims"),
+])
+def test_network_refuses_bad_motion_settings(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        BeliefRL(**kwargs)
+
+
+# ---- the config ----------------------------------------------------------------------
+
+@pytest.mark.parametrize(("sets", "message"), [
+    (["belief.motion_loss=-0.5"], r"belief\.motion_loss must be"),
+    (["belief.motion_loss=nan"], r"belief\.motion_loss must be"),
+    (["belief.motion_loss=1.0", "belief.motion_dims=[64, 3]"], r"belief\.motion_dims must"),
+    (["belief.motion_loss=1.0", "belief.motion_dims=[]"], r"belief\.motion_dims must"),
+    (["belief.motion_loss=1.0", "rl.predictor=static", "rl.value_states=afterstate"],
+     r"belief\.motion_loss > 0 needs rl\.value_states = 'observed'"),
+])
+def test_config_refuses_bad_motion_settings(sets, message):
+    with pytest.raises(ValueError, match=message):
+        build_config("quick", sets)
+
+
+def test_motion_settings_are_written_only_when_on():
+    off, _ = build_config("quick")
+    on, _ = build_config("quick", ["belief.motion_loss=0.5"])
+    assert "motion_loss" not in stored(off)["belief"] and "motion_dims" not in stored(off)["belief"]
+    assert stored(on)["belief"]["motion_loss"] == 0.5 and stored(on)["belief"]["motion_dims"]
+
+
+# ---- the loss and the update paths --------------------------------------------------------
+
+def test_parallel_slices_give_the_full_batch_loss_and_gradient():
+    torch.manual_seed(1)
+    x, target = feats(batch=10), torch.randn(10)
+    motion = torch.randn(10, 5, 2)
+    base = BeliefRL(newest_frame="beside", motion_loss=0.7).state_dict()
+    grads, losses = [], []
+    for workers in (1, 3):
+        model = BeliefRL(newest_frame="beside", motion_loss=0.7)
+        model.load_state_dict(base)
+        opt = torch.optim.SGD(model.parameters(), lr=0.0)  # gradients only
+        pg = ParallelGrad(model, workers)
+        losses.append((pg.step(x, target, opt, motion, 0.7), pg.last_motion_loss))
+        grads.append([p.grad.clone() for p in model.parameters()])
+        pg.close()
+    # The objective by hand: value MSE + weight * motion MSE.
+    model.load_state_dict(base)
+    value, predicted = model.value_and_motion(x)
+    value_mse = (value - target).square().mean()
+    motion_mse = (predicted - motion).square().mean()
+    model.zero_grad()
+    (value_mse + 0.7 * motion_mse).backward()
+    for (loss, motion_loss) in losses:
+        assert torch.allclose(loss, value_mse.detach(), rtol=1e-5)
+        assert torch.allclose(motion_loss, motion_mse.detach(), rtol=1e-5)
+    for one, three, p in zip(grads[0], grads[1], model.parameters(), strict=True):
+        assert torch.allclose(one, p.grad, atol=1e-6) and torch.allclose(three, p.grad, atol=1e-6)
+
+
+@pytest.mark.parametrize("newest_frame", ["track", "beside"])
+def test_fast_and_per_step_updates_agree_with_the_motion_loss(tmp_path, newest_frame):
+    sets = ("belief.motion_loss=0.5", f"belief.newest_frame={newest_frame}")
+    trainers = {fast: Trainer("belief", tiny(*sets, f"train.fast_updates={str(fast).lower()}"),
+                              tmp_path / str(fast)) for fast in (True, False)}
+    env = make_env(trainers[True].env_cfg, 8, 1)
+    rng = np.random.default_rng(0)
+
+    def step(robot, humans):
+        env.step_discrete(rng.integers(0, env.num_actions, size=8))
+
+    rnd = rollout.run_round(env, np.arange(3000, 3008), step, 200)
+    t = rollout.transitions(rnd, trainers[True].history, 0.9, 0.25)
+    for tr in trainers.values():
+        tr.memory.push(t.states, t.next_frames, t.rewards, t.discounts)
+        tr.phase = "rl"
+        tr.optimizer = tr._optimizer("rl")
+    idx = torch.as_tensor(np.random.default_rng(1).integers(0, len(t.rewards), size=100))
+    fast, slow = trainers[True], trainers[False]
+    # The targets are what the raw frames say: the step after each state's newest frame.
+    expected = observed_velocities(t.states[idx, -1], t.next_frames[idx], 4, 0.25)
+    assert torch.equal(fast.memory.motion_targets(idx), expected)
+    assert torch.equal(slow.memory.motion_targets(idx), expected)
+    losses = [fast._gradient_step(idx), slow._gradient_step(idx)]
+    assert torch.allclose(losses[0], losses[1], rtol=1e-4)
+    motion = [fast._motion_loss()["motion_loss"], slow._motion_loss()["motion_loss"]]
+    assert math.isclose(*motion, rel_tol=1e-4) and motion[0] > 0
+    for a, b in zip(fast.model.parameters(), slow.model.parameters(), strict=True):
+        assert torch.allclose(a, b, atol=1e-6)
+
+
+def test_the_motion_loss_moves_the_belief_and_the_plain_loss_does_not_see_the_head(tmp_path):
+    # The same step with weight 0.5 and with the plain TD loss: the encoder's gradient
+    # differs (the motion error reaches it), the value loss reported is the same.
+    base = Trainer("belief", tiny(), tmp_path / "plain")
+    aux = Trainer("belief", tiny("belief.motion_loss=0.5"), tmp_path / "aux")
+    aux.model.load_state_dict(base.model.state_dict(), strict=False)  # all but the head
+    env = make_env(base.env_cfg, 4, 1)
+    rng = np.random.default_rng(0)
+    rnd = rollout.run_round(env, np.arange(3000, 3004),
+                            lambda r, h: env.step_discrete(rng.integers(0, env.num_actions, 4)),
+                            200)
+    t = rollout.transitions(rnd, base.history, 0.9, 0.25)
+    idx = torch.arange(len(t.rewards))
+    for tr in (base, aux):
+        tr.memory.push(t.states, t.next_frames, t.rewards, t.discounts)
+        tr.phase = "rl"
+        tr.optimizer = tr._optimizer("rl")
+    before = base.model.embed[0].weight.clone()
+    assert torch.allclose(base._gradient_step(idx), aux._gradient_step(idx), rtol=1e-5)
+    moved = [(tr.model.embed[0].weight - before).abs().sum() for tr in (base, aux)]
+    assert not torch.allclose(moved[0], moved[1])
+
+
+# ---- training ------------------------------------------------------------------------------
+
+def read_rows(path):
+    with open(path / "log.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path):
+    sets = ["belief.motion_loss=0.5", "belief.newest_frame=beside", "il.episodes=16",
+            "il.epochs=4", "rl.episodes=16"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert Trainer("belief", tiny(*sets), full).run() == "done"
+    assert Trainer("belief", tiny(*sets, "train.stop_after_rounds=1"), part).run() == "stopped"
+    assert Trainer("belief", tiny(*sets), part, resume=True).run() == "done"
+    a = torch.load(full / "model.pt", weights_only=False)
+    b = torch.load(part / "model.pt", weights_only=False)
+    assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+    assert any(k.startswith("motion.") for k in a["state_dict"])
+    assert a["network"]["motion_loss"] == 0.5
+    rows = read_rows(full)
+    timing = ("wall_time", "rollout_s", "learn_s")
+    strip = [{k: v for k, v in r.items() if k not in timing} for r in rows]
+    assert strip == [{k: v for k, v in r.items() if k not in timing} for r in read_rows(part)]
+    fitted = [float(r["motion_loss"]) for r in rows if r["phase"] in ("il_train", "rl")]
+    assert len(fitted) == 4 + 4 and all(math.isfinite(v) and v > 0 for v in fitted)
+    # Imitation epochs fit the head to fixed data: its error falls.
+    assert fitted[3] < fitted[0], fitted
+    agent = load_agent(full)  # evaluates like any Belief-RL model
+    assert agent.network.motion is not None
+
+
+def test_a_run_without_the_motion_loss_logs_no_motion_column(tmp_path):
+    assert Trainer("belief", tiny(), tmp_path).run() == "done"
+    assert "motion_loss" not in read_rows(tmp_path)[0]
+    payload = torch.load(tmp_path / "model.pt", weights_only=False)
+    assert "motion_loss" not in payload["network"]
