@@ -42,6 +42,7 @@ _VARIANTS = (
     (None, "rl", "replay_timeouts", False, "timeouts replayed"),
     (None, "env", "shuffle_humans", False, "shuffled rows"),
     ("belief", "belief", "newest_frame", "track", "newest frame {}"),
+    ("belief", "belief", "motion_loss", 0.0, "motion loss {}"),
     ("prl", "prl", "decision_input", "joint", "value head on {}"),
 )
 
