@@ -3,12 +3,15 @@ the TD target, the target network's period, greedy and epsilon-greedy actions,
 the agreement of the states the agent scores with the states it learns from,
 the seed ranges, and the fast update path against the per-step one."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
 
 from prl_rs.train import rollout
 from prl_rs.train.config import build_config
+from prl_rs.train.motion import observed_velocities
 from prl_rs.train.trainer import Trainer, make_env
 
 BASE = [
@@ -347,9 +350,15 @@ def test_shipped_configs_keep_clear_of_the_test_cases():
 
 # ---- the fast path computes the per-step path's function ---------------------------------
 
-@pytest.mark.parametrize("policy", ["cadrl", "lstm_rl", "sarl", "prl"])
-def test_fast_and_per_step_updates_agree(tmp_path, policy):
-    trainers = {fast: Trainer(policy, tiny(f"train.fast_updates={str(fast).lower()}"),
+MOTION = ["belief.motion_loss=0.5"]  # Belief-RL's motion head (tests/python/test_motion.py)
+
+
+@pytest.mark.parametrize(("policy", "sets"), [
+    ("cadrl", []), ("lstm_rl", []), ("sarl", []), ("prl", []),
+    ("belief", MOTION), ("belief", [*MOTION, "belief.newest_frame=beside"]),
+])
+def test_fast_and_per_step_updates_agree(tmp_path, policy, sets):
+    trainers = {fast: Trainer(policy, tiny(*sets, f"train.fast_updates={str(fast).lower()}"),
                               tmp_path / str(fast)) for fast in (True, False)}
     env = make_env(trainers[True].env_cfg, 8, 1)
     rng = np.random.default_rng(0)
@@ -368,7 +377,14 @@ def test_fast_and_per_step_updates_agree(tmp_path, policy):
     assert torch.allclose(fast._round_targets(idx[None])[0], slow._targets(idx), atol=1e-5)
     assert torch.allclose(fast.memory.state_features(idx), slow.features(slow.memory.states[idx]),
                           atol=1e-6)
+    if sets:  # the motion targets are what the raw frames say: the step after each state
+        expected = observed_velocities(t.states[idx, -1], t.next_frames[idx], 4, 0.25)
+        assert torch.equal(fast.memory.motion_targets(idx), expected)
+        assert torch.equal(slow.memory.motion_targets(idx), expected)
     losses = [fast._gradient_step(idx), slow._gradient_step(idx)]
     assert torch.allclose(losses[0], losses[1], rtol=1e-4)
+    if sets:
+        motion = [fast._motion_loss()["motion_loss"], slow._motion_loss()["motion_loss"]]
+        assert math.isclose(*motion, rel_tol=1e-4) and motion[0] > 0
     for a, b in zip(fast.model.parameters(), slow.model.parameters(), strict=True):
         assert torch.allclose(a, b, atol=1e-6)

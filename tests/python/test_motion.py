@@ -182,35 +182,7 @@ def test_parallel_slices_give_the_full_batch_loss_and_gradient():
         assert torch.allclose(one, p.grad, atol=1e-6) and torch.allclose(three, p.grad, atol=1e-6)
 
 
-@pytest.mark.parametrize("newest_frame", ["track", "beside"])
-def test_fast_and_per_step_updates_agree_with_the_motion_loss(tmp_path, newest_frame):
-    sets = ("belief.motion_loss=0.5", f"belief.newest_frame={newest_frame}")
-    trainers = {fast: Trainer("belief", tiny(*sets, f"train.fast_updates={str(fast).lower()}"),
-                              tmp_path / str(fast)) for fast in (True, False)}
-    env = make_env(trainers[True].env_cfg, 8, 1)
-    rng = np.random.default_rng(0)
-
-    def step(robot, humans):
-        env.step_discrete(rng.integers(0, env.num_actions, size=8))
-
-    rnd = rollout.run_round(env, np.arange(3000, 3008), step, 200)
-    t = rollout.transitions(rnd, trainers[True].history, 0.9, 0.25)
-    for tr in trainers.values():
-        tr.memory.push(t.states, t.next_frames, t.rewards, t.discounts)
-        tr.phase = "rl"
-        tr.optimizer = tr._optimizer("rl")
-    idx = torch.as_tensor(np.random.default_rng(1).integers(0, len(t.rewards), size=100))
-    fast, slow = trainers[True], trainers[False]
-    # The targets are what the raw frames say: the step after each state's newest frame.
-    expected = observed_velocities(t.states[idx, -1], t.next_frames[idx], 4, 0.25)
-    assert torch.equal(fast.memory.motion_targets(idx), expected)
-    assert torch.equal(slow.memory.motion_targets(idx), expected)
-    losses = [fast._gradient_step(idx), slow._gradient_step(idx)]
-    assert torch.allclose(losses[0], losses[1], rtol=1e-4)
-    motion = [fast._motion_loss()["motion_loss"], slow._motion_loss()["motion_loss"]]
-    assert math.isclose(*motion, rel_tol=1e-4) and motion[0] > 0
-    for a, b in zip(fast.model.parameters(), slow.model.parameters(), strict=True):
-        assert torch.allclose(a, b, atol=1e-6)
+# Both update paths with the motion loss: test_learning_rules.py, test_fast_and_per_step_updates_agree.
 
 
 def test_the_motion_loss_moves_the_belief_and_the_plain_loss_does_not_see_the_head(tmp_path):
