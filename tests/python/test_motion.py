@@ -139,6 +139,8 @@ def test_network_refuses_bad_motion_settings(kwargs, message):
     (["belief.motion_loss=1.0", "belief.motion_dims=[]"], r"belief\.motion_dims must"),
     (["belief.motion_loss=1.0", "rl.predictor=static", "rl.value_states=afterstate"],
      r"belief\.motion_loss > 0 needs rl\.value_states = 'observed'"),
+    (["belief.motion_loss=1.0", "env.shuffle_humans=true"],
+     r"belief\.motion_loss > 0 needs the humans' rows kept"),
 ])
 def test_config_refuses_bad_motion_settings(sets, message):
     with pytest.raises(ValueError, match=message):

@@ -303,6 +303,10 @@ def check_motion_loss(cfg: dict[str, Any]) -> None:
     if not dims or dims[-1] != 2 or any(d < 1 for d in dims):
         raise ValueError(f"belief.motion_dims must be positive widths ending with 2 (a velocity), "
                          f"got {dims!r}")
+    if cfg["env"].get("shuffle_humans", False):
+        # A target differences row i of two frames: with shuffled rows, two humans.
+        raise ValueError("belief.motion_loss > 0 needs the humans' rows kept "
+                         "(env.shuffle_humans = false): a target pairs row i of two frames")
     if cfg["rl"]["value_states"] != "observed":
         # The targets are the velocities after an observed state's newest frame.
         raise ValueError("belief.motion_loss > 0 needs rl.value_states = 'observed', got "
