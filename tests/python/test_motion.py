@@ -15,24 +15,7 @@ from prl_rs.train.config import build_config, stored
 from prl_rs.train.motion import observed_velocities
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.trainer import Trainer, make_env
-
-
-def feats(batch=3, k=4, humans=5, seed=0):
-    """Pair features (batch, k, humans, 13) of random frames."""
-    g = torch.Generator().manual_seed(seed)
-    robot = torch.randn(batch * k, 9, generator=g)
-    robot[:, 7], robot[:, 8] = 0.3, 1.0
-    hum = torch.randn(batch * k, humans, 4, generator=g) * 2
-    hum[..., -1] = 0.3
-    return transform(robot, hum).reshape(batch, k, humans, 13)
-
-
-def tiny(*sets):
-    base = ["train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
-            "validation.every_episodes=0", "env.num_humans=2", "il.episodes=8", "il.epochs=1",
-            "rl.episodes=8", "train.parallel_envs=4", "rl.updates_per_episode=1"]
-    cfg, _ = build_config("quick", base + list(sets))
-    return cfg
+from test_belief import feats, tiny  # Belief-RL's test features and tiny config
 
 
 def frame(robot_xy, goal_xy, humans_xy, theta=0.0, radius=0.3):
