@@ -295,6 +295,8 @@ def test_labels_name_the_ablation_settings_a_run_was_trained_with(tmp_path):
                  ) == "Belief-RL (static, afterstate values, newest frame beside)"
     assert label("belief", belief={"newest_frame": "beside", "motion_loss": 0.1}
                  ) == "Belief-RL (static, newest frame beside, motion loss 0.1)"
+    assert label("belief", rl={"predictor": "motion"}, belief={"motion_loss": 0.1}
+                 ) == "Belief-RL (motion head, motion loss 0.1)"
     # A setting of another policy's table names nothing.
     assert label("prl", env={"shuffle_humans": True}, rl={"replay_timeouts": True},
                  belief={"newest_frame": "beside"}

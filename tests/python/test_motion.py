@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 import torch
 
+from prl_rs import _crowdsim
+from prl_rs.envs.config import resolve_config
 from prl_rs.policies import load_agent
+from prl_rs.policies.agent import ValueAgent
 from prl_rs.policies.belief import BeliefRL
 from prl_rs.policies.state import transform
 from prl_rs.train import rollout
@@ -193,6 +196,83 @@ def test_the_motion_loss_moves_the_belief_and_the_plain_loss_does_not_see_the_he
     assert not torch.allclose(moved[0], moved[1])
 
 
+# ---- the head as the lookahead's predictor (rl.predictor = "motion") ---------------------
+
+def walking(head_bias=None, seed=0):
+    """A Belief-RL agent with a motion head ("beside") after four steps of two envs; with
+    ``head_bias`` the head says that velocity (robot-centric axes) for every human."""
+    torch.manual_seed(seed)
+    cfg = resolve_config({"num_humans": 5})
+    env = _crowdsim.BatchEnv(cfg, 2, 1)
+    env.reset(np.array([7, 8], dtype=np.uint64))
+    model = BeliefRL(newest_frame="beside", motion_loss=0.1)
+    if head_bias is not None:
+        torch.nn.init.zeros_(model.motion[-1].weight)
+        with torch.no_grad():
+            model.motion[-1].bias.copy_(torch.tensor(head_bias))
+    agent = ValueAgent(model, cfg, 0.9, predictor="motion")
+    agent.reset(2)
+    for _ in range(4):  # humans under way, distinct frames in the history
+        env.step_discrete(agent.act(env).astype(np.uint32))
+    agent.observe(np.asarray(env.robot_obs()), np.asarray(env.human_obs()))
+    return env, agent
+
+
+def test_motion_predictor_steps_each_human_by_the_head_in_world_axes():
+    # The head says 1 m/s toward the goal and 0.5 m/s to its left (the robot frame's y).
+    env, agent = walking(head_bias=[1.0, 0.5])
+    robot, humans = np.asarray(env.robot_obs()), np.asarray(env.human_obs())
+    to_goal = robot[:, 5:7] - robot[:, 0:2]
+    x_axis = to_goal / np.linalg.norm(to_goal, axis=1, keepdims=True)
+    y_axis = np.stack([-x_axis[:, 1], x_axis[:, 0]], axis=1)  # x turned a quarter left
+    step = 0.25 * (1.0 * x_axis + 0.5 * y_axis)
+    expected = humans[..., :2] + step[:, None]
+    assert np.allclose(agent.motion_positions(np.arange(2)), expected, atol=1e-6)
+    # Rows without a decision keep their humans where they were seen.
+    only_first = agent.motion_positions(np.array([0]))
+    assert np.allclose(only_first[0], expected[0], atol=1e-6)
+    assert np.array_equal(only_first[1], humans[1, :, :2])
+
+
+def test_the_lookahead_uses_the_heads_positions():
+    env, agent = walking()
+    rows = np.arange(2)
+    _, look = agent.q_values(env, rows)
+    given = env.lookahead(predicted=agent.motion_positions(rows))
+    assert np.array_equal(np.asarray(look["humans"]), np.asarray(given["humans"]))
+    assert not np.array_equal(np.asarray(look["humans"]),
+                              np.asarray(env.lookahead("static")["humans"]))
+    # A head that says "standing still" is the static predictor, bit for bit.
+    env, still = walking(head_bias=[0.0, 0.0])
+    motion_q = still.q_values(env, rows)[0]
+    still.predictor = "static"
+    assert torch.equal(motion_q, still.q_values(env, rows)[0])
+
+
+def test_motion_predictor_values_carry_no_hidden_state():
+    # As test_belief's test for the other predictors: other hidden velocities, goals and
+    # preferred speeds, the same positions, orientations and radii -> the same values.
+    env, agent = walking()
+    rows = np.arange(2)
+    before = agent.q_values(env, rows)[0]
+    rng = np.random.default_rng(0)
+    for i in range(2):
+        for h in range(5):
+            env.oracle_set_human_hidden(i, h, tuple(rng.uniform(-2, 2, 2)),
+                                        tuple(rng.uniform(-4, 4, 2)), float(rng.uniform(0.5, 2)))
+    assert torch.equal(before, agent.q_values(env, rows)[0])
+
+
+def test_motion_predictor_needs_a_motion_head(tmp_path):
+    cfg = resolve_config({"num_humans": 5})
+    with pytest.raises(ValueError, match="needs a network with a motion head"):
+        ValueAgent(BeliefRL(), cfg, 0.9, predictor="motion")
+    with pytest.raises(ValueError, match=r"rl\.predictor = 'motion' .* belief\.motion_loss > 0"):
+        build_config("quick", ["rl.predictor=motion"])
+    with pytest.raises(ValueError, match="needs a network with a motion head"):
+        Trainer("prl", tiny("rl.predictor=motion", "belief.motion_loss=0.1"), tmp_path)
+
+
 # ---- training ------------------------------------------------------------------------------
 
 def read_rows(path):
@@ -200,9 +280,10 @@ def read_rows(path):
         return list(csv.DictReader(f))
 
 
-def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("predictor", ["constant_velocity", "motion"])
+def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path, predictor):
     sets = ["belief.motion_loss=0.5", "belief.newest_frame=beside", "il.episodes=16",
-            "il.epochs=4", "rl.episodes=16"]
+            "il.epochs=4", "rl.episodes=16", f"rl.predictor={predictor}"]
     full, part = tmp_path / "full", tmp_path / "part"
     assert Trainer("belief", tiny(*sets), full).run() == "done"
     assert Trainer("belief", tiny(*sets, "train.stop_after_rounds=1"), part).run() == "stopped"
@@ -221,7 +302,7 @@ def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path):
     # Imitation epochs fit the head to fixed data: its error falls.
     assert fitted[3] < fitted[0], fitted
     agent = load_agent(full)  # evaluates like any Belief-RL model
-    assert agent.network.motion is not None
+    assert agent.network.motion is not None and agent.predictor == predictor
 
 
 def test_a_run_without_the_motion_loss_logs_no_motion_column(tmp_path):

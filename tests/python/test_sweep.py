@@ -133,6 +133,15 @@ def test_shipped_motion_sweep_pairs_the_motion_loss_with_its_absence_on_static()
     assert [t.seed for t in sweep.trials[:2]] == [0, 0]  # the pair first, seed by seed
 
 
+def test_shipped_motion_lookahead_sweep_is_motions_first_row_with_the_heads_lookahead():
+    sweep, motion = load("motion_lookahead"), load("motion")
+    assert sweep.evals == motion.evals
+    assert [(t.policy, t.predictor, t.seed) for t in sweep.trials] == [
+        ("belief", "motion", s) for s in (0, 1, 2)]
+    with_head = [t.overrides for t in motion.trials if "belief.motion_loss" in t.overrides]
+    assert all(t.overrides == with_head[0] for t in sweep.trials)
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
     ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),

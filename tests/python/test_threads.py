@@ -121,12 +121,19 @@ def flip_every_call(monkeypatch):
     return flips
 
 
-@pytest.mark.parametrize("policy", ["prl", "sarl", "lstm_rl", "cadrl", "belief"])
-def test_the_thread_counts_change_only_the_speed(tmp_path, monkeypatch, capsys, policy):
+# Belief-RL whose lookahead steps the humans by its own motion head (rl.predictor = "motion").
+MOTION_LOOKAHEAD = ("belief.motion_loss=0.1", "belief.newest_frame=beside", "rl.predictor=motion")
+
+
+@pytest.mark.parametrize(("policy", "sets"), [
+    ("prl", ()), ("sarl", ()), ("lstm_rl", ()), ("cadrl", ()), ("belief", ()),
+    ("belief", MOTION_LOOKAHEAD),
+], ids=["prl", "sarl", "lstm_rl", "cadrl", "belief", "belief-motion-lookahead"])
+def test_the_thread_counts_change_only_the_speed(tmp_path, monkeypatch, capsys, policy, sets):
     one = run_hash(tmp_path / "t1", policy, "train.torch_threads=1",
-                   "train.adaptive_threads=false")
+                   "train.adaptive_threads=false", *sets)
     flips = flip_every_call(monkeypatch)
-    flipping = run_hash(tmp_path / "flip", policy, "train.torch_threads=2")
+    flipping = run_hash(tmp_path / "flip", policy, "train.torch_threads=2", *sets)
     assert next(flips) > 100  # the chooser did run the rollouts, validations and targets
     assert one == flipping
     # Without a live display (train.progress = false) the log lines go to stderr.

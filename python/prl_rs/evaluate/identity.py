@@ -47,7 +47,7 @@ _VARIANTS = (
 )
 
 PREDICTOR_LABELS = {"static": "static", "constant_velocity": "const. vel.", "oracle": "oracle",
-                    "learned": "learned"}
+                    "learned": "learned", "motion": "motion head"}
 
 
 def run_identity(run_dir: Path, run_cfg: Mapping[str, Any], policy: str | None) -> dict[str, Any]:

@@ -28,6 +28,13 @@ positions over the track predictor's history (``track`` (N, k, H, 2), float64,
 restarted like the frame history) and passes the predictor's next positions
 to the lookahead (``env.lookahead(predicted=...)``) in place of a built-in
 prediction.
+
+With ``predictor = "motion"`` (Belief-RL with a motion head only,
+``belief.motion_loss`` > 0) the lookahead moves each human from its newest
+observed position by the network's own motion head times the time step: the
+head reads the same k observed frames as the value, so the prediction comes
+from the network's memory and uses only what the robot observed. Under
+``memory = False`` the head, too, sees only the newest frame.
 """
 
 from __future__ import annotations
@@ -42,7 +49,7 @@ from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.prl import PRL
 from prl_rs.policies.state import StateTransform
 
-PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
+PREDICTORS = ("constant_velocity", "static", "oracle", "learned", "motion")
 # The states the value was learned on (rl.value_states; train/memory.py has the views).
 VALUE_STATES = ("observed", "lookahead", "afterstate")
 
@@ -83,6 +90,8 @@ class ValueAgent:
       repeated (an evaluation ablation: what the network's memory is worth).
     * ``track_predictor``: with ``predictor = "learned"``, the
       ``prl_rs.predict.model.TrackPredictor`` whose next positions the lookahead uses.
+    * ``motion_positions(rows)``: with ``predictor = "motion"``, the next positions
+      the lookahead uses (the network's motion head).
     * ``threads``: None (torch's current thread count), or an object whose
       ``timed(units)`` context manager sets torch's threads for one decision's
       scoring (``prl_rs.train.threads.ThreadChooser``; units = active envs).
@@ -103,6 +112,9 @@ class ValueAgent:
             raise ValueError(f"predictor must be one of {PREDICTORS}, got {predictor!r}")
         if value_states not in VALUE_STATES:
             raise ValueError(f"value_states must be one of {VALUE_STATES}, got {value_states!r}")
+        if predictor == "motion" and getattr(network, "motion", None) is None:
+            raise ValueError("predictor 'motion' needs a network with a motion head "
+                             "(Belief-RL with belief.motion_loss > 0)")
         # "afterstate": the network's value of a candidate already holds the move's reward.
         self.afterstates = value_states == "afterstate"
         self.network = network
@@ -118,6 +130,7 @@ class ValueAgent:
         self.track_predictor = track_predictor
         self.track: np.ndarray | None = None  # (N, k, H, 2) observed positions, learned only
         self._radius: np.ndarray | None = None  # (N, H) observed radii of the newest frame
+        self._newest: tuple[np.ndarray, np.ndarray] | None = None  # float64 (robot, humans)
         self.last_attention: np.ndarray | None = None
         self.threads: Any = None
         self.robot_hist: torch.Tensor | None = None
@@ -146,6 +159,9 @@ class ValueAgent:
         k = self.history
         if self.predictor == "learned":
             self._observe_track(np.asarray(humans, dtype=np.float64))
+        if self.predictor == "motion":
+            self._newest = (np.asarray(robot, dtype=np.float64),
+                            np.asarray(humans, dtype=np.float64))
         if self.robot_hist is None or not self.memory:
             self.robot_hist = r[:, None].repeat(1, k, 1)
             self.human_hist = h[:, None].repeat(1, k, 1, 1)
@@ -178,16 +194,42 @@ class ValueAgent:
         tracks = self.track.transpose(0, 2, 1, 3)  # (N, H, k, 2)
         return np.ascontiguousarray(self.track_predictor.predict_next(tracks, self._radius))
 
-    def _lookahead(self, env: Any) -> dict:
+    @torch.no_grad()
+    def motion_positions(self, rows: np.ndarray) -> np.ndarray:
+        """(N, H, 2) float64 next positions of ``predictor = "motion"``: for the env rows
+        ``rows``, each human's newest observed position plus the motion head's velocity
+        (turned from the robot-centric axes into the world's) times the time step; the
+        other rows' humans stay where they are (no decision is made for them)."""
+        if self._newest is None:
+            raise ValueError("no observation yet: call act (or observe) first")
+        robot, humans = self._newest
+        positions = np.array(humans[..., :2], dtype=np.float64)
+        if rows.size:
+            idx = torch.as_tensor(rows, dtype=torch.long)
+            feats = self.transform(self.robot_hist[idx], self.human_hist[idx])
+            vel = self.network.motions(feats).numpy().astype(np.float64)  # (n, H, 2)
+            # The axes of train/motion.py: x from the robot to its goal, world axes at it.
+            to_goal = robot[rows, 5:7] - robot[rows, 0:2]
+            dist = np.sqrt((to_goal * to_goal).sum(axis=-1, keepdims=True))
+            axis = np.where(dist == 0, [1.0, 0.0], to_goal / np.where(dist == 0, 1.0, dist))
+            cos_r, sin_r = axis[:, None, 0], axis[:, None, 1]
+            vx, vy = vel[..., 0], vel[..., 1]
+            world = np.stack([vx * cos_r - vy * sin_r, vx * sin_r + vy * cos_r], axis=-1)
+            positions[rows] += world * self.time_step
+        return positions
+
+    def _lookahead(self, env: Any, rows: np.ndarray) -> dict:
         if self.predictor == "learned":
             return env.lookahead(predicted=self.predicted_positions())
+        if self.predictor == "motion":
+            return env.lookahead(predicted=self.motion_positions(rows))
         return env.lookahead(self.predictor)
 
     # ---- action choice ---------------------------------------------------
     @torch.no_grad()
     def q_values(self, env: Any, rows: np.ndarray) -> tuple[torch.Tensor, dict]:
         """Lookahead values (len(rows), A) for the given env rows (history already observed)."""
-        look = self._lookahead(env)
+        look = self._lookahead(env, np.asarray(rows))
         idx = torch.as_tensor(rows, dtype=torch.long)
         next_robot = torch.as_tensor(look["next_robot"], dtype=torch.float32)[idx]
         reward = torch.as_tensor(look["reward"], dtype=torch.float32)[idx]

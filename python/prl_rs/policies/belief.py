@@ -39,7 +39,8 @@ the next observed frame shows (``train/motion.py``), weighted by
 ``motion_loss`` beside the TD error: the value head then reads vectors that
 are made to carry each human's motion, which a static lookahead needs and
 cannot supply. The head adds nothing to the value; with ``motion_loss = 0``
-(default) it does not exist.
+(default) it does not exist. With ``rl.predictor = "motion"`` the lookahead
+also moves each human by the head's velocity (``policies/agent.py``).
 
 ``value_candidates`` runs the track encoder over the k-1 frames all
 candidates share once per env, then one recurrent step per candidate frame
@@ -160,11 +161,19 @@ class BeliefRL(ValueNetwork):
 
     def value_and_motion(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Values (B,) and the motion head's velocities (B, H, 2) of states (B, k, H, 13)."""
+        per_human = self._motion_states(features)
+        return self._decide(features[:, -1], per_human), self.motion(per_human)
+
+    def motions(self, features: torch.Tensor) -> torch.Tensor:
+        """The motion head's velocities (B, H, 2) of states (B, k, H, 13), in the newest
+        frame's robot-centric axes (what ``rl.predictor = "motion"`` steps the humans by)."""
+        return self.motion(self._motion_states(features))
+
+    def _motion_states(self, features: torch.Tensor) -> torch.Tensor:
         if self.motion is None:
             raise ValueError("this Belief-RL network has no motion head (belief.motion_loss = 0)")
         self._check(features)
-        per_human = self._states(features)
-        return self._decide(features[:, -1], per_human), self.motion(per_human)
+        return self._states(features)
 
     def value_candidates(self, history_feats: torch.Tensor, cand: torch.Tensor) -> torch.Tensor:
         n, a, h = cand.shape[:3]

@@ -154,7 +154,7 @@ RUN_CONTROL = {"train.stop_after_rounds", "train.progress", "train.checkpoint_ev
                "il.checkpoint_every_epochs", "train.adaptive_threads"}
 
 SHIPPED = ("paper", "quick", "crowdnav")
-PREDICTORS = ("constant_velocity", "static", "oracle", "learned")
+PREDICTORS = ("constant_velocity", "static", "oracle", "learned", "motion")
 BELIEF_CELLS = ("gru", "lstm")  # prl_rs.policies.belief.CELLS (not imported: it needs torch)
 BELIEF_NEWEST_FRAME = ("track", "beside")  # prl_rs.policies.belief.NEWEST_FRAME
 PRL_DECISION_INPUTS = ("joint", "belief")  # prl_rs.policies.prl.DECISION_INPUTS
@@ -298,6 +298,9 @@ def check_motion_loss(cfg: dict[str, Any]) -> None:
     if not (weight >= 0 and math.isfinite(weight)):
         raise ValueError(f"belief.motion_loss must be a finite number >= 0, got {weight!r}")
     if weight == 0:
+        if cfg["rl"]["predictor"] == "motion":
+            raise ValueError("rl.predictor = 'motion' moves the humans by Belief-RL's motion "
+                             "head: it needs belief.motion_loss > 0 (got 0)")
         return
     dims = cfg["belief"]["motion_dims"]
     if not dims or dims[-1] != 2 or any(d < 1 for d in dims):
