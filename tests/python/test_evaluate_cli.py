@@ -529,6 +529,36 @@ def test_no_memory_shows_the_network_only_the_newest_frame(tiny_run, tmp_path, c
 
 
 @needs_env
+def test_predictor_sets_the_lookahead_at_test_time_in_a_row_of_its_own(tiny_run, tmp_path,
+                                                                        capsys):
+    from prl_rs.policies.agent import PREDICTORS
+
+    assert set(ident.PREDICTOR_LABELS) == set(PREDICTORS)  # the CLI's choices: the agent's
+    runs = {}
+    for name, flags in (("cv", []), ("static", ["--predictor", "static"]),
+                        ("same", ["--predictor", "constant_velocity"])):
+        out = tmp_path / name
+        assert main(["--run", str(tiny_run), "--cases", "6", *flags, "--out", str(out)]) == 0
+        runs[name] = json.loads((out / "metrics.json").read_text())
+    assert runs["static"]["test_predictor"] == "static"
+    assert runs["static"]["label"] == "P-RL (const. vel.) [lookahead static]"
+    # The trained predictor named again is no ablation: the same episodes, the same row.
+    assert "test_predictor" not in runs["same"] and "test_predictor" not in runs["cv"]
+    assert runs["same"]["runs"] == runs["cv"]["runs"]
+    assert runs["static"]["runs"] != runs["cv"]["runs"]  # the static lookahead acts otherwise
+    rows = cmp.comparison_rows(cmp.load_results([tmp_path / "cv", tmp_path / "static"]))
+    assert [(r["method"], r["runs"]) for r in rows] == [
+        ("P-RL (const. vel.)", 1), ("P-RL (const. vel.) [lookahead static]", 1)]
+    # Refused where the agent cannot follow it: a baseline, no motion head, no learned model.
+    for flags in (["--policy", "orca", "--predictor", "static"],
+                  ["--run", str(tiny_run), "--predictor", "motion"],
+                  ["--run", str(tiny_run), "--predictor", "learned"]):
+        assert main([*flags, "--cases", "2", "--out", str(tmp_path / "bad")]) == 2
+    err = " ".join(capsys.readouterr().out.split())  # rich wraps long messages
+    assert "motion head" in err and "holds no learned predictor" in err and "--predictor" in err
+
+
+@needs_env
 @pytest.mark.parametrize("override", [
     ["--observability", "full"], ["--kinematics", "unicycle"], ["--set", "time_step=0.1"],
 ])

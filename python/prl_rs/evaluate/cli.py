@@ -130,6 +130,15 @@ def build_parser() -> argparse.ArgumentParser:
         "LSTM-RL, Belief-RL; a one-frame policy is refused). Measures what its memory is "
         "worth; the table labels say [no memory]",
     )
+    abl.add_argument(
+        "--predictor",
+        choices=list(ident.PREDICTOR_LABELS),
+        help="the lookahead's predictor at test time instead of the one the run was trained "
+        "with (rl.predictor): e.g. static for a run trained with const. vel., or motion "
+        "(Belief-RL with a motion head only), learned (runs that hold a learned predictor "
+        "only). Measures what the predictor is worth to a trained value; the table labels "
+        "say [lookahead NAME]",
+    )
 
     base = p.add_argument_group("baselines")
     base.add_argument(
@@ -266,6 +275,9 @@ def _sources(args) -> list[_Source]:
     if args.no_memory and args.policy:
         raise ValueError(f"--no-memory ablates a trained network's frame history; "
                          f"--policy {args.policy} has none (give --run or --model)")
+    if args.predictor and args.policy:
+        raise ValueError(f"--predictor sets a trained agent's lookahead; --policy "
+                         f"{args.policy} has none (give --run or --model)")
     if not args.run and not args.policy:
         raise ValueError("nothing to evaluate: give --run DIR, --policy NAME or --compare DIRS")
     out = []
@@ -301,7 +313,7 @@ def _sources(args) -> list[_Source]:
         def make(cfg, run_dir=run_dir):
             from prl_rs.policies import load_agent
 
-            agent = _check_agent(load_agent(run_dir), cfg, run_dir)
+            agent = _check_agent(load_agent(run_dir, args.predictor), cfg, run_dir)
             agent.threads = _thread_chooser(args)
             if args.no_memory:
                 _drop_memory(agent, run_dir)
@@ -489,6 +501,8 @@ def cmd_evaluate(args, console: Console) -> int:
     )
     if args.no_memory:
         extra[cmp.MEMORY_KEY] = False
+    if args.predictor and args.predictor != identity.get("predictor"):
+        extra[cmp.LOOKAHEAD_KEY] = args.predictor
     label = args.label or cmp.eval_label(ident.label(identity), extra)
     result = gather(
         runs,

@@ -44,10 +44,16 @@ def find_metrics(path: Path) -> Path:
 
 # Written to metrics.json (False) by ``evaluate --no-memory``; absent otherwise.
 MEMORY_KEY = "memory"
+# Written to metrics.json by ``evaluate --predictor`` (the lookahead predictor used at
+# test time) when it is not the one the run was trained with; absent otherwise.
+LOOKAHEAD_KEY = "test_predictor"
 
 
 def eval_label(label: str, result: dict[str, Any]) -> str:
     """A row label with the test-time ablations of the evaluation itself."""
+    if result.get(LOOKAHEAD_KEY):
+        name = result[LOOKAHEAD_KEY]
+        label = f"{label} [lookahead {ident.PREDICTOR_LABELS.get(name, name)}]"
     return f"{label} [no memory]" if result.get(MEMORY_KEY) is False else label
 
 
@@ -68,7 +74,8 @@ def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
             raise ValueError(f"{f}: not a prl_rs.evaluate metrics.json (no 'runs')")
         identity = ident.identity_of(result)
         setting = (json.dumps(result.get("env_config"), sort_keys=True),
-                   json.dumps(result.get("seeds"), sort_keys=True), result.get(MEMORY_KEY, True))
+                   json.dumps(result.get("seeds"), sort_keys=True), result.get(MEMORY_KEY, True),
+                   result.get(LOOKAHEAD_KEY))
         if identity is None:
             method = result.get("method") or result.get("label") or Path(p).name
             key: tuple = ("legacy", str(f))
@@ -77,7 +84,8 @@ def load_results(paths: Sequence[Path]) -> dict[str, list[dict[str, Any]]]:
         else:
             key = (ident.pool_key(identity), setting)
             row_label = eval_label(ident.label(identity), result)
-            paper_ok = not ident.uses_hidden_state(identity) and identity["observability"] == "partial"
+            paper_ok = (not ident.uses_hidden_state(identity) and identity["observability"] == "partial"
+                        and result.get(LOOKAHEAD_KEY) != "oracle")
         seeds = identity["train_seed"] if identity else None
         seeds = seeds if isinstance(seeds, list) else [seeds] * len(result["runs"])
         group = groups.setdefault(key, {"label": row_label, "method": result.get("method"),
