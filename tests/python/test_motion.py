@@ -1,6 +1,7 @@
 """Belief-RL's motion head (belief.motion_loss): targets, network, loss, training."""
 
 import csv
+import json
 import math
 
 import numpy as np
@@ -66,6 +67,16 @@ def test_an_entrys_target_does_not_depend_on_its_batch():
     full = observed_velocities(now, nxt, 4, 0.25)
     for a, b in ((0, 1), (5, 38), (100, 300)):
         assert torch.equal(observed_velocities(now[a:b], nxt[a:b], 4, 0.25), full[a:b])
+
+
+def test_velocity_in_another_frames_axes():
+    # The previous step, seen in the newest frame's axes (constant velocity's prediction).
+    prev = frame((0, 0), (4, 0), [(1, 0)])  # goal along +x: world axes
+    now = frame((0, 0), (0, 4), [(1, 0.25)])  # goal along +y
+    own = observed_velocities(prev, now, 4, 0.25)
+    turned = observed_velocities(prev, now, 4, 0.25, axes=now)
+    assert torch.allclose(own[0], torch.tensor([[0.0, 1.0]]), atol=1e-6)
+    assert torch.allclose(turned[0], torch.tensor([[1.0, 0.0]]), atol=1e-6)
 
 
 def test_targets_refuse_frames_of_other_shapes():
@@ -271,6 +282,44 @@ def test_motion_predictor_needs_a_motion_head(tmp_path):
         build_config("quick", ["rl.predictor=motion"])
     with pytest.raises(ValueError, match="needs a network with a motion head"):
         Trainer("prl", tiny("rl.predictor=motion", "belief.motion_loss=0.1"), tmp_path)
+
+
+def test_motion_error_scores_the_head_against_the_observed_step():
+    from prl_rs.evaluate.motion_error import agent_entries, motion_errors
+
+    _, agent = walking(head_bias=[0.0, 0.0])
+    cfg = agent.env_config
+    states, nxt = agent_entries(agent, cfg, [1000, 1001, 1002], 1)
+    assert states.shape[1] == agent.history and len(states) == len(nxt) > 3
+    errors = motion_errors(agent, states, nxt, 0.25)
+    # A head that says "standing still" is the static prediction, bit for bit.
+    assert errors["motion_head"] == errors["static"]
+    # Constant velocity knows the humans walk: far below static's error, above zero.
+    cv, static = errors["constant_velocity"], errors["static"]
+    assert 0 < cv["mse"] < 0.5 * static["mse"] and cv["step_error_m"] < static["step_error_m"]
+    # By hand, for static: the MSE of the observed velocities themselves.
+    target = observed_velocities(states[:, -1], nxt, 4, 0.25)
+    assert math.isclose(static["mse"], float(target.double().square().mean()), rel_tol=1e-9)
+    with pytest.raises(ValueError, match="motion head"):
+        motion_errors(ValueAgent(BeliefRL(), cfg, 0.9), states, nxt, 0.25)
+
+
+def test_motion_error_cli_writes_the_three_predictions(tmp_path, capsys):
+    from prl_rs.evaluate.cli import main as evaluate_main
+
+    run = tmp_path / "run"
+    assert Trainer("belief", tiny("belief.motion_loss=0.5", "belief.newest_frame=beside"),
+                   run).run() == "done"
+    out = tmp_path / "me"
+    assert evaluate_main(["--run", str(run), "--motion-error", "--cases", "4", "--threads", "1",
+                          "--out", str(out)]) == 0
+    report = json.loads((out / "motion_error.json").read_text())[str(run)]
+    assert report["cases"] == 4 and report["lookahead"] == "constant_velocity"
+    assert all(report[k]["mse"] >= 0 for k in ("motion_head", "constant_velocity", "static"))
+    plain = tmp_path / "plain"
+    assert Trainer("belief", tiny(), plain).run() == "done"
+    assert evaluate_main(["--run", str(plain), "--motion-error", "--cases", "2"]) == 2
+    assert "has no motion head" in " ".join(capsys.readouterr().out.split())
 
 
 # ---- training ------------------------------------------------------------------------------

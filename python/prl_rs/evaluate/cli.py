@@ -78,6 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
         "LSTM and frame attention learned at all; writes weight_drift.json to --out if given",
     )
     what.add_argument(
+        "--motion-error",
+        action="store_true",
+        help="instead of the metrics: run each --run's agent (Belief-RL with a motion head) on "
+        "the test cases and score its motion head's prediction of each human's next step "
+        "against constant velocity's and static's, from the same observed frames (MSE in "
+        "(m/s)^2 as log.csv's motion_loss, and the step error in m); writes "
+        "motion_error.json to --out if given",
+    )
+    what.add_argument(
         "--compare",
         nargs="+",
         type=Path,
@@ -573,6 +582,44 @@ def cmd_weight_drift(args, console: Console) -> int:
     return 0
 
 
+def cmd_motion_error(args, console: Console) -> int:
+    import json
+
+    from rich.table import Table
+
+    from prl_rs.evaluate.motion_error import PREDICTIONS, agent_entries, motion_errors
+
+    if not args.run:
+        raise ValueError("--motion-error needs --run DIR (or --model NAME)")
+    seeds = _seeds(args)
+    report_ = {}
+    for src in _sources(args):
+        _check_seeds(src, seeds)
+        cfg = _config_for(src, args)
+        agent = src.make_policy(cfg)
+        if getattr(agent.network, "motion", None) is None:  # before running any episode
+            raise ValueError(f"--motion-error: {src.source} has no motion head "
+                             "(Belief-RL trained with belief.motion_loss > 0)")
+        with console.status(f"{src.name}: {len(seeds)} episodes"):
+            states, next_frames = agent_entries(agent, cfg, seeds, args.threads)
+        errors = motion_errors(agent, states, next_frames, float(cfg["time_step"]))
+        report_[src.source] = {"cases": len(seeds), "lookahead": agent.predictor, **errors}
+        table = Table(title=f"{src.name}: each human's next step, {errors['entries']} states "
+                            f"of {len(seeds)} episodes ({agent.predictor} lookahead)")
+        for col in ("prediction", "MSE (m/s)^2", "step error (m)", "p95 (m)"):
+            table.add_column(col, justify="left" if col == "prediction" else "right")
+        for name in PREDICTIONS:
+            e = errors[name]
+            table.add_row(name, f"{e['mse']:.4f}", f"{e['step_error_m']:.4f}",
+                          f"{e['p95_step_error_m']:.4f}")
+        console.print(table)
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "motion_error.json").write_text(json.dumps(report_, indent=1) + "\n")
+        console.print(f"wrote {args.out / 'motion_error.json'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     console = Console()
@@ -589,6 +636,8 @@ def main(argv: list[str] | None = None) -> int:
             args.run = [model_dir(args.model)]
         if args.weight_drift:
             return cmd_weight_drift(args, console)
+        if args.motion_error:
+            return cmd_motion_error(args, console)
         if args.compare:
             if args.run or args.policy:
                 raise ValueError("--compare takes eval/run dirs only; drop --run/--policy")

@@ -21,16 +21,18 @@ ROBOT_DIM = 9  # a frame's robot part: [px, py, vx, vy, theta, gx, gy, radius, v
 
 
 def observed_velocities(newest: torch.Tensor, following: torch.Tensor, human_dim: int,
-                        time_step: float) -> torch.Tensor:
-    """Frames (M, F) and the frames after them (M, F) -> velocities (M, H, 2)."""
-    if newest.shape != following.shape or newest.dim() != 2:
-        raise ValueError(f"frames must be two (M, F) tensors of one shape, got "
-                         f"{tuple(newest.shape)} and {tuple(following.shape)}")
+                        time_step: float, axes: torch.Tensor | None = None) -> torch.Tensor:
+    """Frames (M, F) and the frames after them (M, F) -> velocities (M, H, 2), in the
+    robot-centric axes of ``axes`` (frames (M, F); default ``newest``)."""
+    axes = newest if axes is None else axes
+    if newest.shape != following.shape or newest.shape != axes.shape or newest.dim() != 2:
+        raise ValueError(f"frames must be (M, F) tensors of one shape, got "
+                         f"{tuple(newest.shape)}, {tuple(following.shape)}, {tuple(axes.shape)}")
     m = newest.shape[0]
     humans_now = newest[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
     humans_next = following[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
     vel = (humans_next - humans_now) / time_step  # world axes (M, H, 2)
-    to_goal = newest[:, 5:7] - newest[:, 0:2]
+    to_goal = axes[:, 5:7] - axes[:, 0:2]
     gx, gy = to_goal[:, 0:1], to_goal[:, 1:2]
     dist = torch.sqrt(gx * gx + gy * gy)
     at_goal = dist == 0  # no goal direction: world axes

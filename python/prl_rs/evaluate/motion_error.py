@@ -1,0 +1,87 @@
+"""How well Belief-RL's motion head predicts each human's next step (``evaluate --motion-error``).
+
+The agent runs its own greedy episodes on the test cases (its lookahead as
+trained, or ``--predictor``'s); the episodes become the trainer's replay
+entries (``train/rollout.py``), and each entry's coming step, as the robot
+observed it (``train/motion.py``'s target), is scored against three
+predictions made from the entry's observed frames alone:
+
+* ``motion_head``: the network's head (what ``rl.predictor = "motion"`` uses);
+* ``constant_velocity``: the last observed step (newest minus previous frame);
+* ``static``: no motion.
+
+All velocities are in the newest frame's robot-centric axes, so ``mse``
+((m/s)^2, the mean over entries, humans and both axes) is the quantity of the
+run's ``motion_loss`` log column. ``step_error_m`` is the mean (and
+``p95_step_error_m`` the 95th percentile) distance in metres between a
+predicted and the observed next position of a human, the learned track
+predictor's measure (``prl_rs.predict``). An episode's first entries repeat its
+first frame (the agent's rule), so there constant velocity is static.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from prl_rs.evaluate.runner import _step, make_batch_env
+from prl_rs.train.motion import observed_velocities
+from prl_rs.train.rollout import run_round, transitions, unpack
+
+PREDICTIONS = ("motion_head", "constant_velocity", "static")
+_BATCH = 2048  # entries per forward pass of the head
+
+
+def agent_entries(agent: Any, config: dict[str, Any], seeds: Sequence[int],
+                  num_threads: int = 1) -> tuple[torch.Tensor, torch.Tensor]:
+    """(states (M, k, F), next frames (M, F)) of the agent's greedy episodes on ``seeds``."""
+    n = len(seeds)
+    env = make_batch_env(config, n, num_threads)
+    agent.reset(n)
+    dt = float(config.get("time_step", 0.25))
+    max_steps = math.ceil(float(config.get("time_limit", 25.0)) / dt) + 2
+
+    def step(robot, humans):
+        _step(env, agent.act(env, {"robot": robot, "humans": humans}))
+
+    rnd = run_round(env, np.asarray(seeds, dtype=np.uint64), step, max_steps)
+    t = transitions(rnd, agent.history, 1.0, dt)
+    return t.states, t.next_frames
+
+
+@torch.no_grad()
+def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
+                  time_step: float) -> dict[str, Any]:
+    """The three predictions' errors (module docstring) over replay entries."""
+    network = agent.network
+    if getattr(network, "motion", None) is None:
+        raise ValueError("--motion-error needs a network with a motion head "
+                         "(Belief-RL with belief.motion_loss > 0)")
+    if states.shape[1] < 2:
+        raise ValueError("--motion-error needs a history of at least 2 frames")
+    if states.shape[0] == 0:
+        raise ValueError("no entries to score")
+    human_dim = agent.transform.human_dim
+    newest = states[:, -1]
+    target = observed_velocities(newest, next_frames, human_dim, time_step)
+    head = []
+    for start in range(0, states.shape[0], _BATCH):
+        robot, humans = unpack(states[start : start + _BATCH], human_dim)
+        head.append(network.motions(agent.transform(robot, humans)))
+    predictions = {
+        "motion_head": torch.cat(head),
+        "constant_velocity": observed_velocities(states[:, -2], newest, human_dim, time_step,
+                                                 axes=newest),
+        "static": torch.zeros_like(target),
+    }
+    out: dict[str, Any] = {"entries": int(states.shape[0]), "humans": int(target.shape[1])}
+    for name in PREDICTIONS:
+        err = (predictions[name] - target).double()
+        step = err.norm(dim=-1) * time_step
+        out[name] = {"mse": float(err.square().mean()), "step_error_m": float(step.mean()),
+                     "p95_step_error_m": float(np.percentile(step.numpy(), 95))}
+    return out
