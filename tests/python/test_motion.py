@@ -297,6 +297,8 @@ def test_motion_error_scores_the_head_against_the_observed_step():
     # Constant velocity knows the humans walk: far below static's error, above zero.
     cv, static = errors["constant_velocity"], errors["static"]
     assert 0 < cv["mse"] < 0.5 * static["mse"] and cv["step_error_m"] < static["step_error_m"]
+    # The per-frame features' difference: turning axes, worse than constant velocity.
+    assert errors["feature_difference"]["mse"] > cv["mse"]
     # By hand, for static: the MSE of the observed velocities themselves.
     target = observed_velocities(states[:, -1], nxt, 4, 0.25)
     assert math.isclose(static["mse"], float(target.double().square().mean()), rel_tol=1e-9)
@@ -315,7 +317,8 @@ def test_motion_error_cli_writes_the_three_predictions(tmp_path, capsys):
                           "--out", str(out)]) == 0
     report = json.loads((out / "motion_error.json").read_text())[str(run)]
     assert report["cases"] == 4 and report["lookahead"] == "constant_velocity"
-    assert all(report[k]["mse"] >= 0 for k in ("motion_head", "constant_velocity", "static"))
+    assert all(report[k]["mse"] >= 0 for k in ("motion_head", "constant_velocity", "static",
+                                                 "feature_difference"))
     plain = tmp_path / "plain"
     assert Trainer("belief", tiny(), plain).run() == "done"
     assert evaluate_main(["--run", str(plain), "--motion-error", "--cases", "2"]) == 2

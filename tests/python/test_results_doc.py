@@ -141,6 +141,69 @@ def test_memory_table_has_the_evaluations_figures(available):
         assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
 
 
+LOOKAHEAD_HEADING = "### What the lookahead is worth at test time (`evaluate --predictor`)"
+LOOKAHEAD = ROOT / "results" / "lookahead-ablation"
+
+
+def _own_evaluation(name: str) -> Path:
+    """A model's evaluation with its trained lookahead: its sweep trial's eval-test (a
+    shipped model is its Table 1 trial's seed 0: ``shipped_metrics.json`` names it)."""
+    (trial,) = (ROOT / "results").glob(f"sweep-*/trials/{name}")
+    return trial / "eval-test" / "metrics.json"
+
+
+def lookahead_table_rows() -> list[list[str]]:
+    """Per evaluation with another lookahead: the model, its label, its own figures, the
+    other lookahead's, and the change in success."""
+    rows = []
+    for d in sorted(p for p in LOOKAHEAD.iterdir() if (p / "metrics.json").is_file()):
+        data = json.loads((d / "metrics.json").read_text())
+        predictor = data["test_predictor"]
+        name = d.name.removesuffix(f"-{predictor}")
+        own = _own_evaluation(name)
+        ref = json.loads(own.read_text())
+        assert "test_predictor" not in ref and ref["seeds"] == data["seeds"], own
+        assert ref.get("memory", True) and data.get("memory", True), d
+        change = (data["runs"][0]["metrics"]["success_rate"]
+                  - ref["runs"][0]["metrics"]["success_rate"])
+        label = data["label"].split(" [lookahead ")[0]
+        rows.append([name, label, _rates(own), predictor, _rates(d / "metrics.json"),
+                     f"{change:+.3f}"])
+    return rows
+
+
+MOTION_ERROR_HEADING = "#### How well the motion head predicts (`evaluate --motion-error`)"
+
+
+def motion_error_rows() -> list[list[str]]:
+    """Per scored model: its lookahead, the states scored, and each prediction's MSE and
+    mean step error."""
+    rows = []
+    for f in sorted(LOOKAHEAD.glob("*-motion-error/motion_error.json")):
+        for run, r in json.loads(f.read_text()).items():
+            rows.append([Path(run).name, r["lookahead"], str(r["entries"]),
+                         *(f"{r[k]['mse']:.4f} / {r[k]['step_error_m']:.4f} m"
+                           for k in ("motion_head", "constant_velocity", "static",
+                                     "feature_difference"))])
+    return rows
+
+
+def test_motion_error_table_has_the_files_figures(available):
+    doc = table_after(MOTION_ERROR_HEADING)
+    want = motion_error_rows()
+    assert len(doc) == len(want)
+    for cells, w in zip(doc, want, strict=True):
+        assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
+
+
+def test_lookahead_table_has_the_evaluations_figures(available):
+    doc = table_after(LOOKAHEAD_HEADING)
+    want = lookahead_table_rows()
+    assert len(doc) == len(want)
+    for cells, w in zip(doc, want, strict=True):
+        assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
+
+
 def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
     doc = table_after(BELIEF_HEADING)
     want = belief_table_rows()
@@ -155,4 +218,11 @@ if __name__ == "__main__":  # print the generated tables' rows, to paste into RE
                                  for i, c in enumerate(cells)) + " |")
     print()
     for cells in memory_table_rows():
+        print("| " + " | ".join(f"`{c}`" if i == 0 else c for i, c in enumerate(cells)) + " |")
+    print()
+    for cells in lookahead_table_rows():
+        print("| " + " | ".join(f"`{c}`" if i in (0, 3) else c for i, c in enumerate(cells))
+              + " |")
+    print()
+    for cells in motion_error_rows():
         print("| " + " | ".join(f"`{c}`" if i == 0 else c for i, c in enumerate(cells)) + " |")

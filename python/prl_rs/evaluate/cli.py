@@ -82,7 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="instead of the metrics: run each --run's agent (Belief-RL with a motion head) on "
         "the test cases and score its motion head's prediction of each human's next step "
-        "against constant velocity's and static's, from the same observed frames (MSE in "
+        "against constant velocity's, static's and the per-frame features' difference's, "
+        "from the same observed frames (MSE in "
         "(m/s)^2 as log.csv's motion_loss, and the step error in m); writes "
         "motion_error.json to --out if given",
     )

@@ -8,7 +8,13 @@ predictions made from the entry's observed frames alone:
 
 * ``motion_head``: the network's head (what ``rl.predictor = "motion"`` uses);
 * ``constant_velocity``: the last observed step (newest minus previous frame);
-* ``static``: no motion.
+* ``static``: no motion;
+* ``feature_difference``: the change of the human's position between the two
+  newest frames' pair features (each frame in its own robot-centric axes, as
+  every network reads them) plus the robot's velocity: what a memory reading
+  its per-frame features linearly would take for the human's motion. The
+  axes turn with the robot's goal direction from frame to frame, and that
+  turn, not the humans' motion, dominates the difference.
 
 All velocities are in the newest frame's robot-centric axes, so ``mse``
 ((m/s)^2, the mean over entries, humans and both axes) is the quantity of the
@@ -32,7 +38,7 @@ from prl_rs.evaluate.runner import _step, make_batch_env
 from prl_rs.train.motion import observed_velocities
 from prl_rs.train.rollout import run_round, transitions, unpack
 
-PREDICTIONS = ("motion_head", "constant_velocity", "static")
+PREDICTIONS = ("motion_head", "constant_velocity", "static", "feature_difference")
 _BATCH = 2048  # entries per forward pass of the head
 
 
@@ -68,12 +74,16 @@ def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
     human_dim = agent.transform.human_dim
     newest = states[:, -1]
     target = observed_velocities(newest, next_frames, human_dim, time_step)
-    head = []
+    head, naive = [], []
     for start in range(0, states.shape[0], _BATCH):
         robot, humans = unpack(states[start : start + _BATCH], human_dim)
-        head.append(network.motions(agent.transform(robot, humans)))
+        feats = agent.transform(robot, humans)  # (b, k, H, 13): [robot 6 | px', py', ...]
+        head.append(network.motions(feats))
+        step = (feats[:, -1, :, 6:8] - feats[:, -2, :, 6:8]) / time_step
+        naive.append(step + feats[:, -1, :, 4:6])  # + the robot's (vx', vy')
     predictions = {
         "motion_head": torch.cat(head),
+        "feature_difference": torch.cat(naive),
         "constant_velocity": observed_velocities(states[:, -2], newest, human_dim, time_step,
                                                  axes=newest),
         "static": torch.zeros_like(target),
