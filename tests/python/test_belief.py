@@ -11,7 +11,7 @@ from prl_rs.envs.config import resolve_config
 from prl_rs.evaluate.cli import main as evaluate_main
 from prl_rs.policies import load_agent
 from prl_rs.policies.agent import ValueAgent
-from prl_rs.policies.belief import BeliefRL
+from prl_rs.policies.belief import BeliefRL, in_last_axes
 from prl_rs.policies.networks import make_network
 from prl_rs.policies.prl import PRL
 from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES, transform
@@ -79,11 +79,13 @@ def test_value_reads_identity_where_prl_does_not(newest_frame):
     assert torch.allclose(prl(x), prl(shuffled), rtol=0, atol=1e-7)
 
 
-@pytest.mark.parametrize(("cell", "history", "newest_frame"), [
-    ("gru", 4, "track"), ("lstm", 4, "track"), ("gru", 2, "track"), ("gru", 1, "track"),
-    ("gru", 4, "beside"), ("lstm", 4, "beside"), ("gru", 2, "beside")])
-def test_candidates_match_full_forward(cell, history, newest_frame):
-    model = BeliefRL(history=history, cell=cell, newest_frame=newest_frame)
+@pytest.mark.parametrize(("cell", "history", "newest_frame", "track_axes"), [
+    ("gru", 4, "track", "frame"), ("lstm", 4, "track", "frame"), ("gru", 2, "track", "frame"),
+    ("gru", 1, "track", "frame"), ("gru", 4, "beside", "frame"), ("lstm", 4, "beside", "frame"),
+    ("gru", 2, "beside", "frame"), ("gru", 4, "beside", "last"), ("gru", 2, "beside", "last")])
+def test_candidates_match_full_forward(cell, history, newest_frame, track_axes):
+    model = BeliefRL(history=history, cell=cell, newest_frame=newest_frame,
+                     track_axes=track_axes, time_step=0.25)
     n, a, h = 3, 7, 5
     hist = feats(batch=n, k=history - 1, seed=3)
     cand = feats(batch=n * a, k=1, seed=4).reshape(n, a, h, PAIR_FEATURES)
@@ -182,6 +184,96 @@ def test_bad_network_settings_name_the_key():
 def test_network_factory_matches_config_defaults():
     model = make_network("belief", tiny()["belief"])
     assert isinstance(model, BeliefRL) and model.history == DEFAULTS["belief"]["history"]
+
+
+# ---- tracks in their last frame's axes (belief.track_axes = "last") -------------------------
+
+def env_frames(steps=6, seeds=(5, 6, 7), dtype=torch.float64):
+    """Raw robot (N, steps, 9) and humans (N, steps, 5, 4) of random-action episodes."""
+    cfg = resolve_config({"num_humans": 5})
+    env = _crowdsim.BatchEnv(cfg, len(seeds), 1)
+    env.reset(np.array(seeds, dtype=np.uint64))
+    rng = np.random.default_rng(0)
+    robot, humans = [], []
+    for _ in range(steps):
+        robot.append(np.asarray(env.robot_obs()).copy())
+        humans.append(np.asarray(env.human_obs()).copy())
+        env.step_discrete(rng.integers(0, env.num_actions, len(seeds)).astype(np.uint32))
+    return (torch.tensor(np.stack(robot, 1), dtype=dtype),
+            torch.tensor(np.stack(humans, 1), dtype=dtype))
+
+
+def test_tracks_in_last_axes_are_the_humans_seen_from_the_last_robot():
+    # From the features alone, each frame's humans as the transform shows them from the
+    # last frame's robot (position, orientation, distance); the robot parts are kept.
+    robot, humans = env_frames()
+    own = transform(robot, humans)
+    aligned = in_last_axes(own, 0.25)
+    from_last = transform(robot[:, -1:].expand_as(robot), humans)
+    assert torch.allclose(aligned[..., ROBOT_FEATURES:], from_last[..., ROBOT_FEATURES:],
+                          rtol=0, atol=1e-9)
+    assert torch.equal(aligned[..., :ROBOT_FEATURES], own[..., :ROBOT_FEATURES])
+    assert torch.equal(aligned[:, -1], own[:, -1])
+    # Without the turn the frames' own axes are far off (so the test can fail).
+    assert (own[..., ROBOT_FEATURES:] - from_last[..., ROBOT_FEATURES:]).abs().max() > 0.1
+
+
+def test_repeated_frames_do_not_turn():
+    # An episode's start and --no-memory repeat a frame whose robot may be moving.
+    robot, humans = env_frames()
+    newest = transform(robot[:, -1:], humans[:, -1:]).expand(-1, 4, -1, -1)
+    assert robot[:, -1, 2:4].abs().sum() > 0  # the robot is moving
+    assert torch.allclose(in_last_axes(newest, 0.25), newest, rtol=0, atol=1e-12)
+    # Frames that differ at all are turned by the robot's step (so the test can fail).
+    nudged = newest.clone()
+    nudged[:, :-1, :, 10] += 1e-9  # the humans' radius, which does not enter the turn
+    assert not torch.allclose(in_last_axes(nudged, 0.25)[..., 6:8], newest[..., 6:8], atol=1e-3)
+
+
+def test_last_axes_need_beside_and_a_time_step():
+    with pytest.raises(ValueError, match=r"track_axes = 'last' needs belief\.newest_frame"):
+        BeliefRL(track_axes="last", time_step=0.25)
+    with pytest.raises(ValueError, match="time_step"):
+        BeliefRL(newest_frame="beside", track_axes="last")
+    with pytest.raises(ValueError, match=r"belief\.track_axes must be one of"):
+        BeliefRL(track_axes="newest")
+    with pytest.raises(ValueError, match=r"belief\.track_axes = 'last' needs"):
+        build_config("quick", ["belief.track_axes=last"])
+    with pytest.raises(ValueError, match=r"belief\.track_axes must be one of"):
+        build_config("quick", ["belief.track_axes=world"])
+    model = make_network("belief", {"newest_frame": "beside", "track_axes": "last"},
+                         {"time_step": 0.1})
+    assert model.align and model.time_step == 0.1
+    on, _ = build_config("quick", ["belief.newest_frame=beside", "belief.track_axes=last"])
+    off, _ = build_config("quick", ["belief.newest_frame=beside"])
+    assert stored(on)["belief"]["track_axes"] == "last" and "track_axes" not in stored(off)["belief"]
+
+
+def test_last_axes_keep_the_value_invariant_to_one_order_of_the_humans():
+    model = BeliefRL(newest_frame="beside", track_axes="last", time_step=0.25)
+    robot, humans = env_frames(steps=4)
+    x = transform(robot, humans).float()
+    perm = torch.tensor([3, 0, 4, 1, 2])
+    assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
+
+
+def test_trains_in_last_axes_resumes_loads_and_measures_drift(tmp_path):
+    from prl_rs.policies.drift import module_drift
+
+    sets = ("belief.newest_frame=beside", "belief.track_axes=last")
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert Trainer("belief", tiny(*sets), full).run() == "done"
+    assert Trainer("belief", tiny(*sets, "train.stop_after_rounds=1"), part).run() == "stopped"
+    assert Trainer("belief", tiny(*sets), part, resume=True).run() == "done"
+    a = torch.load(full / "model.pt", weights_only=False)
+    b = torch.load(part / "model.pt", weights_only=False)
+    assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+    agent = load_agent(full)  # the time step comes from the run's env config
+    assert agent.network.align and agent.network.time_step == agent.env_config["time_step"]
+    assert {r["module"] for r in module_drift(full)} >= {"embed", "rnn", "combine"}
+    assert evaluate_main(["--run", str(full), "--cases", "2", "--out", str(tmp_path / "e")]) == 0
+    label = json.loads((tmp_path / "e" / "metrics.json").read_text())["label"]
+    assert "tracks in last frame's axes" in label
 
 
 # ---- what it observes ----------------------------------------------------------------

@@ -133,6 +133,16 @@ def test_shipped_motion_sweep_pairs_the_motion_loss_with_its_absence_on_static()
     assert [t.seed for t in sweep.trials[:2]] == [0, 0]  # the pair first, seed by seed
 
 
+def test_shipped_axes_sweep_is_motions_rows_with_tracks_in_their_last_frames_axes():
+    sweep, motion = load("axes"), load("motion")
+    assert {k: v for k, v in sweep.evals.items() if k != "cvlookahead"} == motion.evals
+    assert sweep.evals["cvlookahead"] == ["--predictor", "constant_velocity"]
+    assert [t.seed for t in sweep.trials] == [t.seed for t in motion.trials]
+    for axes, base in zip(sweep.trials, motion.trials, strict=True):
+        assert axes.overrides == {**base.overrides, "belief.track_axes": "last"}
+        assert (axes.policy, axes.predictor) == (base.policy, base.predictor)
+
+
 def test_shipped_motion_lookahead_sweep_is_motions_first_row_with_the_heads_lookahead():
     sweep, motion = load("motion_lookahead"), load("motion")
     assert sweep.evals == motion.evals

@@ -128,7 +128,9 @@ MOTION_LOOKAHEAD = ("belief.motion_loss=0.1", "belief.newest_frame=beside", "rl.
 @pytest.mark.parametrize(("policy", "sets"), [
     ("prl", ()), ("sarl", ()), ("lstm_rl", ()), ("cadrl", ()), ("belief", ()),
     ("belief", MOTION_LOOKAHEAD),
-], ids=["prl", "sarl", "lstm_rl", "cadrl", "belief", "belief-motion-lookahead"])
+    ("belief", ("belief.newest_frame=beside", "belief.track_axes=last")),
+], ids=["prl", "sarl", "lstm_rl", "cadrl", "belief", "belief-motion-lookahead",
+        "belief-last-axes"])
 def test_the_thread_counts_change_only_the_speed(tmp_path, monkeypatch, capsys, policy, sets):
     one = run_hash(tmp_path / "t1", policy, "train.torch_threads=1",
                    "train.adaptive_threads=false", *sets)

@@ -43,6 +43,7 @@ _VARIANTS = (
     (None, "env", "shuffle_humans", False, "shuffled rows"),
     ("belief", "belief", "newest_frame", "track", "newest frame {}"),
     ("belief", "belief", "motion_loss", 0.0, "motion loss {}"),
+    ("belief", "belief", "track_axes", "frame", "tracks in {} frame's axes"),
     ("prl", "prl", "decision_input", "joint", "value head on {}"),
 )
 

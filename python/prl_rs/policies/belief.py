@@ -24,6 +24,23 @@ the candidate's frame: the robot's next state beside the predicted crowd):
   stood still, which no observed track shows; the memory says how each human
   moved, the newest frame where the robot would be beside them.
 
+``track_axes`` says in which axes a track's frames show the humans:
+
+* ``"frame"`` (default): each frame in its own robot-centric axes, as the
+  state transform gives them (and P-RL reads them). Those axes turn with the
+  direction to the goal from frame to frame, so a human's apparent motion
+  along its track mixes its own step with the robot's turn
+  (``evaluate --motion-error``'s feature difference).
+* ``"last"`` (``"beside"`` only): every track frame's human part (position,
+  orientation, distance) re-expressed in the axes of the track's last frame,
+  so that a human's step is the difference of two of its rows. The turn
+  between two frames follows from their features alone: the robot's previous
+  position relative to the goal is (-dg, 0) in the previous frame's axes and
+  (-dg - vx' dt, -vy' dt) in the next one's (``time_step`` = dt, the env's
+  step). Identical consecutive frames (an episode's start, ``--no-memory``)
+  do not turn. With ``"beside"`` the track's last frame is observed, so the
+  candidates still share one encoding of it.
+
 Row i of every frame must be the same human: the simulator's stable index,
 which is what a tracker's IDs give a real robot (the env's ``shuffle_humans``
 breaks this on purpose, to measure what identity is worth). Shared weights
@@ -61,6 +78,7 @@ from prl_rs.policies.state import PAIR_FEATURES, ROBOT_FEATURES
 
 CELLS = {"gru": nn.GRU, "lstm": nn.LSTM}
 NEWEST_FRAME = ("track", "beside")
+TRACK_AXES = ("frame", "last")
 
 
 def _map_state(state, fn):
@@ -81,6 +99,8 @@ class BeliefRL(ValueNetwork):
         combine_dims: Sequence[int] = (150, 100),
         motion_loss: float = 0.0,
         motion_dims: Sequence[int] = (100, 2),
+        track_axes: str = "frame",
+        time_step: float | None = None,
     ):
         super().__init__()
         if history < 1:
@@ -105,7 +125,17 @@ class BeliefRL(ValueNetwork):
             raise ValueError(f"belief.motion_loss must be >= 0, got {motion_loss}")
         if motion_loss > 0 and (not motion_dims or motion_dims[-1] != 2):
             raise ValueError("belief.motion_dims must end with 2 (a velocity)")
+        if track_axes not in TRACK_AXES:
+            raise ValueError(f"belief.track_axes must be one of {TRACK_AXES}, got {track_axes!r}")
+        if track_axes == "last" and newest_frame != "beside":
+            # With "track" the last frame is the candidate's: every candidate's own axes.
+            raise ValueError("belief.track_axes = 'last' needs belief.newest_frame = 'beside'")
+        if track_axes == "last" and not (time_step is not None and time_step > 0):
+            raise ValueError("belief.track_axes = 'last' needs the env's time_step > 0 "
+                             f"(from the env config), got {time_step!r}")
         self.history = int(history)
+        self.align = track_axes == "last"
+        self.time_step = float(time_step) if self.align else None
         self.motion_loss = float(motion_loss)
         self.beside = newest_frame == "beside"
         self.embed = mlp(PAIR_FEATURES, embed_dims, last_relu=True)
@@ -125,6 +155,8 @@ class BeliefRL(ValueNetwork):
     def _tracks(self, frames: torch.Tensor) -> torch.Tensor:
         """Frames (M, j, H, 13) -> per-human embedded tracks (M * H, j, E)."""
         m, j, h = frames.shape[:3]
+        if self.align:
+            frames = in_last_axes(frames, self.time_step)
         return self.embed(frames).transpose(1, 2).reshape(m * h, j, -1)
 
     def _per_human(self, newest: torch.Tensor, beliefs: torch.Tensor) -> torch.Tensor:
@@ -199,3 +231,41 @@ class BeliefRL(ValueNetwork):
             out, _ = self.rnn(steps)
         beliefs = out[:, -1].reshape(n, a, h, -1)
         return self._decide(cand, self._per_human(cand, beliefs))
+
+
+def _turns(frames: torch.Tensor, time_step: float) -> torch.Tensor:
+    """Angle (M, j - 1) by which the robot-centric axes turn from frame j - 1 to frame j:
+    a vector's coordinates in frame j are those in frame j - 1 rotated by it."""
+    dg = frames[:, 1:, 0, 0]  # the robot's distance to its goal (feature 0)
+    vx, vy = frames[:, 1:, 0, 4], frames[:, 1:, 0, 5]  # its velocity, frame j's axes
+    # The robot's previous position relative to the goal: (-dg_{j-1}, 0) in frame j-1's
+    # axes, (-dg_j - vx dt, -vy dt) in frame j's; the angle between them is the turn.
+    turn = torch.atan2(vy * time_step, dg + vx * time_step)
+    same = (frames[:, 1:] == frames[:, :-1]).flatten(2).all(dim=2)  # a repeated frame
+    return torch.where(same, torch.zeros_like(turn), turn)
+
+
+def in_last_axes(frames: torch.Tensor, time_step: float) -> torch.Tensor:
+    """Pair features (M, j, H, 13) with every frame's human part (position, orientation,
+    distance) in the robot-centric axes of the last frame; robot parts unchanged."""
+    j = frames.shape[1]
+    if j == 1:
+        return frames
+    turns = _turns(frames, time_step)
+    # Frame i's coordinates reach the last frame's by the turns after it.
+    to_last = torch.flip(torch.cumsum(torch.flip(turns, [1]), 1), [1])[..., None]
+    cos_a, sin_a = torch.cos(to_last), torch.sin(to_last)  # (M, j - 1, 1), over humans
+
+    def rotate(x, y):
+        return x * cos_a - y * sin_a, x * sin_a + y * cos_a
+
+    rest = frames[:, :-1]  # the last frame is in its own axes already: kept bit for bit
+    dg = rest[..., 0]  # (M, j - 1, H): the same for every human of a frame
+    # Relative to the goal (fixed in the world), turned, then relative to the last robot.
+    gx, gy = rotate(rest[..., 6] - dg, rest[..., 7])
+    px, py = gx + frames[:, -1:, :, 0], gy
+    ox, oy = rotate(rest[..., 8], rest[..., 9])
+    dist = torch.sqrt(px * px + py * py)
+    human = torch.stack([px, py, ox, oy, rest[..., 10], dist, rest[..., 12]], dim=-1)
+    moved = torch.cat([rest[..., :ROBOT_FEATURES], human], dim=-1)
+    return torch.cat([moved, frames[:, -1:]], dim=1)

@@ -21,12 +21,13 @@ import torch
 from prl_rs.policies.networks import make_network
 
 
-def initial_network(policy: str, network_cfg: dict[str, Any], seed: int) -> torch.nn.Module:
-    """The network the trainer starts from for this policy, config table and seed
-    (torch's global random state is left as it was)."""
+def initial_network(policy: str, network_cfg: dict[str, Any], seed: int,
+                    env_config: dict[str, Any] | None = None) -> torch.nn.Module:
+    """The network the trainer starts from for this policy, config table, seed and env
+    config (torch's global random state is left as it was)."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(int(seed))
-        return make_network(policy, network_cfg)
+        return make_network(policy, network_cfg, env_config)
 
 
 def module_drift(run_dir: str | Path) -> list[dict[str, Any]]:
@@ -42,7 +43,8 @@ def module_drift(run_dir: str | Path) -> list[dict[str, Any]]:
     if not isinstance(seed, int):
         raise ValueError(f"{config} has no integer [train] seed to rebuild the initialization")
     payload = torch.load(model, map_location="cpu", weights_only=False)
-    init = initial_network(payload["policy"], payload["network"], seed).state_dict()
+    init = initial_network(payload["policy"], payload["network"], seed,
+                           payload.get("env")).state_dict()
     trained = payload["state_dict"]
     if trained.keys() != init.keys() or any(trained[k].shape != w.shape for k, w in init.items()):
         raise ValueError(f"{model}: its parameters are not those this code builds for "

@@ -32,7 +32,7 @@ def load_agent(run_dir: str | Path, predictor: str | None = None) -> ValueAgent:
     payload = torch.load(path, map_location="cpu", weights_only=False)
     if not isinstance(payload, dict) or payload.get("format") != MODEL_FORMAT:
         raise ValueError(f"{path} is not a prl_rs model file (format {MODEL_FORMAT})")
-    network = make_network(payload["policy"], payload["network"])
+    network = make_network(payload["policy"], payload["network"], payload["env"])
     network.load_state_dict(payload["state_dict"])
     network.eval()
     predictor = predictor or payload["predictor"]

@@ -133,6 +133,10 @@ DEFAULTS: dict[str, Any] = {
         # beside the TD error; 0: no head. Both written to config.toml only when > 0.
         "motion_loss": 0.0,
         "motion_dims": [100, 2],
+        # The axes a track's frames show the humans in: "frame" (each its own), or
+        # "last" (the track's last frame's; "beside" only; policies/belief.py).
+        # Written to config.toml only when "last".
+        "track_axes": "frame",
     },
     # Ours: the learned track predictor of rl.predictor = "learned" (docs/design.md,
     # "A learned predictor"), fitted to the imitation demonstrations' observed frames
@@ -157,6 +161,7 @@ SHIPPED = ("paper", "quick", "crowdnav")
 PREDICTORS = ("constant_velocity", "static", "oracle", "learned", "motion")
 BELIEF_CELLS = ("gru", "lstm")  # prl_rs.policies.belief.CELLS (not imported: it needs torch)
 BELIEF_NEWEST_FRAME = ("track", "beside")  # prl_rs.policies.belief.NEWEST_FRAME
+BELIEF_TRACK_AXES = ("frame", "last")  # prl_rs.policies.belief.TRACK_AXES
 PRL_DECISION_INPUTS = ("joint", "belief")  # prl_rs.policies.prl.DECISION_INPUTS
 
 
@@ -284,6 +289,12 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ValueError("belief.history must be >= 2 with belief.newest_frame = 'beside', "
                          f"got {cfg['belief']['history']}")
     check_motion_loss(cfg)
+    if cfg["belief"]["track_axes"] not in BELIEF_TRACK_AXES:
+        got = cfg["belief"]["track_axes"]
+        raise ValueError(f"belief.track_axes must be one of {BELIEF_TRACK_AXES}, got {got!r}")
+    if cfg["belief"]["track_axes"] == "last" and cfg["belief"]["newest_frame"] != "beside":
+        raise ValueError("belief.track_axes = 'last' needs belief.newest_frame = 'beside' "
+                         "(with 'track' a track's last frame is each candidate's own)")
     if cfg["il"]["source"] not in ("oracle", "finite_difference"):
         got = cfg["il"]["source"]
         raise ValueError(f"il.source must be 'oracle' or 'finite_difference', got {got!r}")
@@ -365,7 +376,8 @@ def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     """The config as a run's config.toml holds it: without the [predictor] table unless
     rl.predictor = "learned", without rl.value_states while "observed", without
     belief.newest_frame and belief.combine_dims while "track", without
-    belief.motion_loss and belief.motion_dims while 0 and without
+    belief.motion_loss and belief.motion_dims while 0, without belief.track_axes
+    while "frame" and without
     prl.decision_input while "joint", so that every other run's config (and identity
     digest) reads as it did before they existed."""
     out = dict(cfg)
@@ -376,6 +388,8 @@ def stored(cfg: dict[str, Any]) -> dict[str, Any]:
     if out.get("belief", {}).get("newest_frame") == "track":
         out["belief"] = {k: v for k, v in out["belief"].items()
                          if k not in ("newest_frame", "combine_dims")}
+    if out.get("belief", {}).get("track_axes") == "frame":
+        out["belief"] = {k: v for k, v in out["belief"].items() if k != "track_axes"}
     if out.get("belief", {}).get("motion_loss") == 0:
         out["belief"] = {k: v for k, v in out["belief"].items()
                          if k not in ("motion_loss", "motion_dims")}

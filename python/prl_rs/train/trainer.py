@@ -160,7 +160,7 @@ class Trainer:
             raise ValueError(f"{self.run_dir} already holds a run (checkpoint.pt): pass --resume "
                              "to continue it or choose another --out")
         torch.manual_seed(tc["seed"])
-        self.model = make_network(policy, self.cfg[policy])
+        self.model = make_network(policy, self.cfg[policy], self.env_cfg)
         self.target = copy.deepcopy(self.model)
         self.history = self.model.history
         frame_dim = 9 + self.env_cfg["num_humans"] * self.human_dim
