@@ -322,7 +322,9 @@ def test_motion_error_cli_writes_the_three_predictions(tmp_path, capsys):
     plain = tmp_path / "plain"
     assert Trainer("belief", tiny(), plain).run() == "done"
     assert evaluate_main(["--run", str(plain), "--motion-error", "--cases", "2"]) == 2
-    assert "has no motion head" in " ".join(capsys.readouterr().out.split())
+    assert evaluate_main(["--run", str(run), "--motion-error", "--no-memory"]) == 2
+    err = " ".join(capsys.readouterr().out.split())
+    assert "has no motion head" in err and "drop --no-memory" in err
 
 
 # ---- training ------------------------------------------------------------------------------

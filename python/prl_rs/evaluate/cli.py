@@ -592,6 +592,10 @@ def cmd_motion_error(args, console: Console) -> int:
 
     if not args.run:
         raise ValueError("--motion-error needs --run DIR (or --model NAME)")
+    if args.no_memory:
+        # The head is scored on the episodes' observed frames, whatever the agent saw.
+        raise ValueError("--motion-error scores the head on the episodes' observed frames: "
+                         "drop --no-memory")
     seeds = _seeds(args)
     report_ = {}
     for src in _sources(args):

@@ -3,7 +3,7 @@
 The agent runs its own greedy episodes on the test cases (its lookahead as
 trained, or ``--predictor``'s); the episodes become the trainer's replay
 entries (``train/rollout.py``), and each entry's coming step, as the robot
-observed it (``train/motion.py``'s target), is scored against three
+observed it (``train/motion.py``'s target), is scored against four
 predictions made from the entry's observed frames alone:
 
 * ``motion_head``: the network's head (what ``rl.predictor = "motion"`` uses);
@@ -62,7 +62,7 @@ def agent_entries(agent: Any, config: dict[str, Any], seeds: Sequence[int],
 @torch.no_grad()
 def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
                   time_step: float) -> dict[str, Any]:
-    """The three predictions' errors (module docstring) over replay entries."""
+    """The four predictions' errors (module docstring) over replay entries."""
     network = agent.network
     if getattr(network, "motion", None) is None:
         raise ValueError("--motion-error needs a network with a motion head "
