@@ -364,3 +364,24 @@ def test_a_run_without_the_motion_loss_logs_no_motion_column(tmp_path):
     assert "motion_loss" not in read_rows(tmp_path)[0]
     payload = torch.load(tmp_path / "model.pt", weights_only=False)
     assert "motion_loss" not in payload["network"]
+
+
+def test_motion_fit_pilot_fits_both_axes_and_reports_constant_velocity(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "motion_fit.py"
+    spec = importlib.util.spec_from_file_location("motion_fit", path)
+    pilot = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pilot)
+    run = tmp_path / "run"
+    assert Trainer("belief", tiny("belief.motion_loss=0.5", "belief.newest_frame=beside"),
+                   run).run() == "done"
+    report = pilot.main(["--run", str(run), "--episodes", "6", "--steps", "40",
+                         "--out", str(tmp_path / "fit.json")])
+    assert set(report["fits"]) == {"frame", "last"}
+    assert 0 < report["constant_velocity_mse"] < report["static_mse"]
+    for fit in report["fits"].values():
+        first, last = fit["curve"][0][1], fit["curve"][-1][1]
+        assert last < first  # 40 Adam steps already fit some of the motion
+    assert json.loads((tmp_path / "fit.json").read_text())["entries"] == report["entries"]

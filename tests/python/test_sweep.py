@@ -143,6 +143,16 @@ def test_shipped_axes_sweep_is_motions_rows_with_tracks_in_their_last_frames_axe
         assert (axes.policy, axes.predictor) == (base.policy, base.predictor)
 
 
+def test_shipped_motion_weight_sweep_is_motions_head_row_at_weight_one():
+    sweep, motion = load("motion_weight"), load("motion")
+    extra = {"cvlookahead": ["--predictor", "constant_velocity"],
+             "motionlookahead": ["--predictor", "motion"]}
+    assert sweep.evals == {**motion.evals, **extra}
+    with_head = next(t.overrides for t in motion.trials if "belief.motion_loss" in t.overrides)
+    assert [(t.predictor, t.seed, t.overrides) for t in sweep.trials] == [
+        ("static", s, {**with_head, "belief.motion_loss": 1.0}) for s in (0, 1, 2)]
+
+
 def test_shipped_motion_lookahead_sweep_is_motions_first_row_with_the_heads_lookahead():
     sweep, motion = load("motion_lookahead"), load("motion")
     assert sweep.evals == motion.evals
