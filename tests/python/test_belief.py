@@ -257,10 +257,9 @@ def test_last_axes_keep_the_value_invariant_to_one_order_of_the_humans():
     assert torch.allclose(model(x), model(x[:, :, perm]), atol=1e-5)
 
 
-def test_trains_in_last_axes_resumes_loads_and_measures_drift(tmp_path):
-    from prl_rs.policies.drift import module_drift
-
-    sets = ("belief.newest_frame=beside", "belief.track_axes=last")
+def train_whole_and_resumed(tmp_path, *sets):
+    """A tiny Belief-RL run trained in one go and one stopped after a round, then resumed:
+    (the run dirs, their model.pt payloads), the weights checked equal bit for bit."""
     full, part = tmp_path / "full", tmp_path / "part"
     assert Trainer("belief", tiny(*sets), full).run() == "done"
     assert Trainer("belief", tiny(*sets, "train.stop_after_rounds=1"), part).run() == "stopped"
@@ -268,6 +267,14 @@ def test_trains_in_last_axes_resumes_loads_and_measures_drift(tmp_path):
     a = torch.load(full / "model.pt", weights_only=False)
     b = torch.load(part / "model.pt", weights_only=False)
     assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+    return full, part, a
+
+
+def test_trains_in_last_axes_resumes_loads_and_measures_drift(tmp_path):
+    from prl_rs.policies.drift import module_drift
+
+    full, _, _ = train_whole_and_resumed(tmp_path, "belief.newest_frame=beside",
+                                         "belief.track_axes=last")
     agent = load_agent(full)  # the time step comes from the run's env config
     assert agent.network.align and agent.network.time_step == agent.env_config["time_step"]
     assert {r["module"] for r in module_drift(full)} >= {"embed", "rnn", "combine"}

@@ -19,7 +19,7 @@ from prl_rs.train.config import build_config, stored
 from prl_rs.train.motion import observed_velocities
 from prl_rs.train.parallel_grad import ParallelGrad
 from prl_rs.train.trainer import Trainer, make_env
-from test_belief import feats, tiny  # Belief-RL's test features and tiny config
+from test_belief import feats, tiny, train_whole_and_resumed  # Belief-RL's test helpers
 
 
 def frame(robot_xy, goal_xy, humans_xy, theta=0.0, radius=0.3):
@@ -338,13 +338,7 @@ def read_rows(path):
 def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path, predictor):
     sets = ["belief.motion_loss=0.5", "belief.newest_frame=beside", "il.episodes=16",
             "il.epochs=4", "rl.episodes=16", f"rl.predictor={predictor}"]
-    full, part = tmp_path / "full", tmp_path / "part"
-    assert Trainer("belief", tiny(*sets), full).run() == "done"
-    assert Trainer("belief", tiny(*sets, "train.stop_after_rounds=1"), part).run() == "stopped"
-    assert Trainer("belief", tiny(*sets), part, resume=True).run() == "done"
-    a = torch.load(full / "model.pt", weights_only=False)
-    b = torch.load(part / "model.pt", weights_only=False)
-    assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+    full, part, a = train_whole_and_resumed(tmp_path, *sets)
     assert any(k.startswith("motion.") for k in a["state_dict"])
     assert a["network"]["motion_loss"] == 0.5
     rows = read_rows(full)

@@ -133,12 +133,16 @@ def memory_table_rows() -> list[list[str]]:
     return rows
 
 
-def test_memory_table_has_the_evaluations_figures(available):
-    doc = table_after(MEMORY_HEADING)
-    want = memory_table_rows()
-    assert len(doc) == len(want)
+def assert_table_is(heading: str, want: list[list[str]]) -> None:
+    """The table after ``heading`` holds exactly ``want``'s cells (code marks aside)."""
+    doc = table_after(heading)
+    assert len(doc) == len(want), f"{heading}: {len(doc)} rows in RESULTS.md, {len(want)} in files"
     for cells, w in zip(doc, want, strict=True):
         assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
+
+
+def test_memory_table_has_the_evaluations_figures(available):
+    assert_table_is(MEMORY_HEADING, memory_table_rows())
 
 
 LOOKAHEAD_HEADING = "### What the lookahead is worth at test time (`evaluate --predictor`)"
@@ -189,19 +193,11 @@ def motion_error_rows() -> list[list[str]]:
 
 
 def test_motion_error_table_has_the_files_figures(available):
-    doc = table_after(MOTION_ERROR_HEADING)
-    want = motion_error_rows()
-    assert len(doc) == len(want)
-    for cells, w in zip(doc, want, strict=True):
-        assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
+    assert_table_is(MOTION_ERROR_HEADING, motion_error_rows())
 
 
 def test_lookahead_table_has_the_evaluations_figures(available):
-    doc = table_after(LOOKAHEAD_HEADING)
-    want = lookahead_table_rows()
-    assert len(doc) == len(want)
-    for cells, w in zip(doc, want, strict=True):
-        assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, files {w}"
+    assert_table_is(LOOKAHEAD_HEADING, lookahead_table_rows())
 
 
 def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
