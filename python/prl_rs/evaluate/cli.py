@@ -557,9 +557,7 @@ def cmd_list_models(console: Console) -> int:
 
 
 def cmd_weight_drift(args, console: Console) -> int:
-    import json
 
-    from rich.table import Table
 
     from prl_rs.policies.drift import module_drift
 
@@ -569,26 +567,25 @@ def cmd_weight_drift(args, console: Console) -> int:
     for run_dir in args.run:
         rows = module_drift(run_dir)
         report_[str(run_dir)] = rows
-        table = Table(title=f"{run_dir}: change from the initialization")
-        for col in ("module", "parameters", "|initial|", "|trained - initial|", "relative"):
-            table.add_column(col, justify="left" if col == "module" else "right")
+        table = _table(f"{run_dir}: change from the initialization",
+                       ("module", "parameters", "|initial|", "|trained - initial|", "relative"))
         for r in rows:
             table.add_row(r["module"], str(r["params"]), f"{r['init_norm']:.3f}",
                           f"{r['change_norm']:.4f}", f"{r['relative']:.4f}")
         console.print(table)
-    if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "weight_drift.json").write_text(json.dumps(report_, indent=1) + "\n")
-        console.print(f"wrote {args.out / 'weight_drift.json'}")
+    _write_report(args, console, "weight_drift.json", report_)
     return 0
 
 
 def cmd_motion_error(args, console: Console) -> int:
-    import json
 
-    from rich.table import Table
 
-    from prl_rs.evaluate.motion_error import PREDICTIONS, agent_entries, motion_errors
+    from prl_rs.evaluate.motion_error import (
+        PREDICTIONS,
+        agent_entries,
+        check_motion_head,
+        motion_errors,
+    )
 
     if not args.run:
         raise ValueError("--motion-error needs --run DIR (or --model NAME)")
@@ -602,27 +599,41 @@ def cmd_motion_error(args, console: Console) -> int:
         _check_seeds(src, seeds)
         cfg = _config_for(src, args)
         agent = src.make_policy(cfg)
-        if getattr(agent.network, "motion", None) is None:  # before running any episode
-            raise ValueError(f"--motion-error: {src.source} has no motion head "
-                             "(Belief-RL trained with belief.motion_loss > 0)")
+        check_motion_head(agent.network, src.source)  # before running any episode
         with console.status(f"{src.name}: {len(seeds)} episodes"):
             states, next_frames = agent_entries(agent, cfg, seeds, args.threads)
         errors = motion_errors(agent, states, next_frames, float(cfg["time_step"]))
         report_[src.source] = {"cases": len(seeds), "lookahead": agent.predictor, **errors}
-        table = Table(title=f"{src.name}: each human's next step, {errors['entries']} states "
-                            f"of {len(seeds)} episodes ({agent.predictor} lookahead)")
-        for col in ("prediction", "MSE (m/s)^2", "step error (m)", "p95 (m)"):
-            table.add_column(col, justify="left" if col == "prediction" else "right")
+        table = _table(f"{src.name}: each human's next step, {errors['entries']} states "
+                       f"of {len(seeds)} episodes ({agent.predictor} lookahead)",
+                       ("prediction", "MSE (m/s)^2", "step error (m)", "p95 (m)"))
         for name in PREDICTIONS:
             e = errors[name]
             table.add_row(name, f"{e['mse']:.4f}", f"{e['step_error_m']:.4f}",
                           f"{e['p95_step_error_m']:.4f}")
         console.print(table)
-    if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "motion_error.json").write_text(json.dumps(report_, indent=1) + "\n")
-        console.print(f"wrote {args.out / 'motion_error.json'}")
+    _write_report(args, console, "motion_error.json", report_)
     return 0
+
+
+def _table(title: str, columns: tuple[str, ...]):
+    """A rich table whose first column is left-aligned and the others right-aligned."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    for i, col in enumerate(columns):
+        table.add_column(col, justify="left" if i == 0 else "right")
+    return table
+
+
+def _write_report(args, console: Console, name: str, report_: dict) -> None:
+    """Write a report as JSON to --out/name, if --out was given."""
+    if args.out:
+        import json
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / name).write_text(json.dumps(report_, indent=1) + "\n")
+        console.print(f"wrote {args.out / name}")
 
 
 def main(argv: list[str] | None = None) -> int:

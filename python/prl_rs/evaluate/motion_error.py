@@ -42,6 +42,12 @@ PREDICTIONS = ("motion_head", "constant_velocity", "static", "feature_difference
 _BATCH = 2048  # entries per forward pass of the head
 
 
+def check_motion_head(network: Any, where: str = "the network") -> None:
+    if getattr(network, "motion", None) is None:
+        raise ValueError(f"--motion-error: {where} has no motion head "
+                         "(Belief-RL trained with belief.motion_loss > 0)")
+
+
 def agent_entries(agent: Any, config: dict[str, Any], seeds: Sequence[int],
                   num_threads: int = 1) -> tuple[torch.Tensor, torch.Tensor]:
     """(states (M, k, F), next frames (M, F)) of the agent's greedy episodes on ``seeds``."""
@@ -64,9 +70,7 @@ def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
                   time_step: float) -> dict[str, Any]:
     """The four predictions' errors (module docstring) over replay entries."""
     network = agent.network
-    if getattr(network, "motion", None) is None:
-        raise ValueError("--motion-error needs a network with a motion head "
-                         "(Belief-RL with belief.motion_loss > 0)")
+    check_motion_head(network)
     if states.shape[1] < 2:
         raise ValueError("--motion-error needs a history of at least 2 frames")
     if states.shape[0] == 0:

@@ -48,6 +48,7 @@ import torch
 from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.prl import PRL
 from prl_rs.policies.state import StateTransform
+from prl_rs.train.motion import goal_axis
 
 PREDICTORS = ("constant_velocity", "static", "oracle", "learned", "motion")
 # The states the value was learned on (rl.value_states; train/memory.py has the views).
@@ -207,15 +208,11 @@ class ValueAgent:
         if rows.size:
             idx = torch.as_tensor(rows, dtype=torch.long)
             feats = self.transform(self.robot_hist[idx], self.human_hist[idx])
-            vel = self.network.motions(feats).numpy().astype(np.float64)  # (n, H, 2)
-            # The axes of train/motion.py: x from the robot to its goal, world axes at it.
-            to_goal = robot[rows, 5:7] - robot[rows, 0:2]
-            dist = np.sqrt((to_goal * to_goal).sum(axis=-1, keepdims=True))
-            axis = np.where(dist == 0, [1.0, 0.0], to_goal / np.where(dist == 0, 1.0, dist))
-            cos_r, sin_r = axis[:, None, 0], axis[:, None, 1]
+            vel = self.network.motions(feats).double()  # (n, H, 2), the head's axes
+            cos_r, sin_r = goal_axis(torch.as_tensor(robot[rows]))[:, None].unbind(-1)
             vx, vy = vel[..., 0], vel[..., 1]
-            world = np.stack([vx * cos_r - vy * sin_r, vx * sin_r + vy * cos_r], axis=-1)
-            positions[rows] += world * self.time_step
+            world = torch.stack([vx * cos_r - vy * sin_r, vx * sin_r + vy * cos_r], dim=-1)
+            positions[rows] += world.numpy() * self.time_step
         return positions
 
     def _lookahead(self, env: Any, rows: np.ndarray) -> dict:

@@ -32,11 +32,17 @@ def observed_velocities(newest: torch.Tensor, following: torch.Tensor, human_dim
     humans_now = newest[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
     humans_next = following[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
     vel = (humans_next - humans_now) / time_step  # world axes (M, H, 2)
-    to_goal = axes[:, 5:7] - axes[:, 0:2]
+    cos_r, sin_r = goal_axis(axes)[:, None].unbind(-1)
+    vx, vy = vel[..., 0], vel[..., 1]
+    return torch.stack([vx * cos_r + vy * sin_r, vy * cos_r - vx * sin_r], dim=-1)
+
+
+def goal_axis(frames: torch.Tensor) -> torch.Tensor:
+    """The robot-centric x axis (M, 2) of frames or robot states (M, >= 7): the unit vector
+    from the robot to its goal, the world's x at the goal (the module docstring's rounding)."""
+    to_goal = frames[:, 5:7] - frames[:, 0:2]
     gx, gy = to_goal[:, 0:1], to_goal[:, 1:2]
     dist = torch.sqrt(gx * gx + gy * gy)
     at_goal = dist == 0  # no goal direction: world axes
-    axis = torch.where(at_goal, torch.tensor([1.0, 0.0]), to_goal / torch.where(at_goal, 1.0, dist))
-    cos_r, sin_r = axis[:, None, 0], axis[:, None, 1]
-    vx, vy = vel[..., 0], vel[..., 1]
-    return torch.stack([vx * cos_r + vy * sin_r, vy * cos_r - vx * sin_r], dim=-1)
+    world_x = torch.tensor([1.0, 0.0], dtype=frames.dtype)
+    return torch.where(at_goal, world_x, to_goal / torch.where(at_goal, 1.0, dist))
