@@ -162,6 +162,14 @@ def test_shipped_motion_lookahead_sweep_is_motions_first_row_with_the_heads_look
     assert all(t.overrides == with_head[0] for t in sweep.trials)
 
 
+def test_shipped_motion_lookahead_weight_sweep_is_motion_lookaheads_row_at_weight_one():
+    sweep, base = load("motion_lookahead_weight"), load("motion_lookahead")
+    assert sweep.evals == {**base.evals, "cvlookahead": ["--predictor", "constant_velocity"]}
+    assert [(t.policy, t.predictor, t.seed, t.overrides) for t in sweep.trials] == [
+        (t.policy, t.predictor, t.seed, {**t.overrides, "belief.motion_loss": 1.0})
+        for t in base.trials]
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
     ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),
