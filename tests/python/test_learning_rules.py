@@ -356,6 +356,7 @@ MOTION = ["belief.motion_loss=0.5"]  # Belief-RL's motion head (tests/python/tes
 @pytest.mark.parametrize(("policy", "sets"), [
     ("cadrl", []), ("lstm_rl", []), ("sarl", []), ("prl", []),
     ("belief", MOTION), ("belief", [*MOTION, "belief.newest_frame=beside"]),
+    ("belief", [*MOTION, "rl.predictor=static", "rl.value_states=afterstate"]),
 ])
 def test_fast_and_per_step_updates_agree(tmp_path, policy, sets):
     trainers = {fast: Trainer(policy, tiny(*sets, f"train.fast_updates={str(fast).lower()}"),
@@ -369,16 +370,19 @@ def test_fast_and_per_step_updates_agree(tmp_path, policy, sets):
     rnd = rollout.run_round(env, np.arange(3000, 3008), step, 200)
     t = rollout.transitions(rnd, trainers[True].history, 0.9, 0.25)
     for tr in trainers.values():
-        tr.memory.push(t.states, t.next_frames, t.rewards, t.discounts)
+        tr.memory.push(t.states, t.next_frames, t.rewards, t.discounts,
+                       after_frames=t.after_frames)
         tr.phase = "rl"
         tr.optimizer = tr._optimizer("rl")
     idx = torch.as_tensor(np.random.default_rng(1).integers(0, len(t.rewards), size=100))
     fast, slow = trainers[True], trainers[False]
     assert torch.allclose(fast._round_targets(idx[None])[0], slow._targets(idx), atol=1e-5)
-    assert torch.allclose(fast.memory.state_features(idx), slow.features(slow.memory.states[idx]),
-                          atol=1e-6)
-    if sets:  # the motion targets are what the raw frames say: the step after each state
-        expected = observed_velocities(t.states[idx, -1], t.next_frames[idx], 4, 0.25)
+    assert torch.allclose(fast.memory.state_features(idx),
+                          slow.features(slow.memory.state_frames(idx)), atol=1e-6)
+    if sets:  # the motion targets are what the raw frames say: the step after each state's
+        # last observed crowd, in the axes of its newest slot (an afterstate's: after the move)
+        axes = t.next_frames[idx] if "rl.value_states=afterstate" in sets else None
+        expected = observed_velocities(t.states[idx, -1], t.next_frames[idx], 4, 0.25, axes)
         assert torch.equal(fast.memory.motion_targets(idx), expected)
         assert torch.equal(slow.memory.motion_targets(idx), expected)
     losses = [fast._gradient_step(idx), slow._gradient_step(idx)]

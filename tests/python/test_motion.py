@@ -79,6 +79,30 @@ def test_velocity_in_another_frames_axes():
     assert torch.allclose(turned[0], torch.tensor([[1.0, 0.0]]), atol=1e-6)
 
 
+def test_an_afterstates_target_is_the_same_step_in_the_axes_after_the_move():
+    # An afterstate's newest slot is the robot after its move beside the crowd as last
+    # observed: the head is asked for that crowd's coming step, in the moved robot's axes.
+    from prl_rs.train.memory import ReplayMemory
+
+    def target(newest, following, axes):
+        return observed_velocities(newest, following, 4, 0.25, axes)
+
+    frames = [frame((0, 0), (0, 4), [(1, 0)]), frame((0.25, 0), (0, 4), [(1, 0.25)]),
+              frame((1.0, 0), (0, 4), [(1, 0.5)]), frame((1.5, 0), (0, 4), [(1, 0.75)])]
+    args = (torch.cat(frames[:2])[None], frames[2], torch.zeros(1), torch.zeros(1))
+    after = ReplayMemory(4, 2, 13, value_states="afterstate", motion=target)
+    after.push(*args, after_frames=frames[3])
+    observed = ReplayMemory(4, 2, 13, motion=target)
+    observed.push(*args)
+    idx = torch.tensor([0])
+    assert torch.equal(after.motion_targets(idx), target(frames[1], frames[2], frames[2]))
+    assert torch.equal(observed.motion_targets(idx), target(frames[1], frames[2], None))
+    # The robot's move turned its goal axes: the two targets differ.
+    assert not torch.allclose(after.motion_targets(idx), observed.motion_targets(idx), atol=0.1)
+    with pytest.raises(ValueError, match="observed states and afterstates"):
+        ReplayMemory(4, 2, 13, value_states="lookahead", motion=target)
+
+
 def test_targets_refuse_frames_of_other_shapes():
     with pytest.raises(ValueError, match="frames"):
         observed_velocities(torch.zeros(2, 13), torch.zeros(3, 13), 4, 0.25)
@@ -134,8 +158,8 @@ def test_network_refuses_bad_motion_settings(kwargs, message):
     (["belief.motion_loss=nan"], r"belief\.motion_loss must be"),
     (["belief.motion_loss=1.0", "belief.motion_dims=[64, 3]"], r"belief\.motion_dims must"),
     (["belief.motion_loss=1.0", "belief.motion_dims=[]"], r"belief\.motion_dims must"),
-    (["belief.motion_loss=1.0", "rl.predictor=static", "rl.value_states=afterstate"],
-     r"belief\.motion_loss > 0 needs rl\.value_states = 'observed'"),
+    (["belief.motion_loss=1.0", "rl.predictor=static", "rl.value_states=lookahead"],
+     r"belief\.motion_loss > 0 needs rl\.value_states = 'observed' or 'afterstate'"),
     (["belief.motion_loss=1.0", "env.shuffle_humans=true"],
      r"belief\.motion_loss > 0 needs the humans' rows kept"),
 ])
@@ -306,6 +330,38 @@ def test_motion_error_scores_the_head_against_the_observed_step():
         motion_errors(ValueAgent(BeliefRL(), cfg, 0.9), states, nxt, 0.25)
 
 
+def test_motion_error_asks_an_afterstate_head_on_afterstates_in_the_moved_axes():
+    from prl_rs.evaluate.motion_error import afterstate_frames, agent_entries, motion_errors, rotate
+    from prl_rs.train.memory import ReplayMemory
+
+    _, agent = walking(head_bias=[0.0, 0.0])
+    states, nxt = agent_entries(agent, agent.env_config, [1000, 1001], 1)
+    # The frames it is asked on are the replay's afterstate view of the same entries.
+    memory = ReplayMemory(len(states), agent.history, states.shape[-1], value_states="afterstate")
+    memory.push(states, nxt, torch.zeros(len(states)), torch.zeros(len(states)),
+                after_frames=nxt)
+    assert torch.equal(memory.state_frames(torch.arange(len(states))),
+                       afterstate_frames(states, nxt))
+    observed = motion_errors(agent, states, nxt, 0.25)
+    agent.afterstates = True
+    after = motion_errors(agent, states, nxt, 0.25)
+    assert after["motion_head"] == after["static"]
+    target = observed_velocities(states[:, -1], nxt, 4, 0.25, axes=nxt)
+    assert math.isclose(after["static"]["mse"], float(target.double().square().mean()),
+                        rel_tol=1e-9)
+    # A rotation keeps lengths: static's step error is the same in either axes, while the
+    # constant-velocity and feature-difference errors move with the axes only slightly.
+    assert math.isclose(after["static"]["step_error_m"], observed["static"]["step_error_m"],
+                        rel_tol=1e-6)
+    for name in ("constant_velocity", "feature_difference"):
+        assert math.isclose(after[name]["step_error_m"], observed[name]["step_error_m"],
+                            rel_tol=1e-5)
+    axis = torch.tensor([[0.0, 1.0]])  # goal straight up: x' = world y
+    v = torch.tensor([[[1.0, 2.0]]])
+    assert torch.allclose(rotate(v, axis, axis), v)
+    assert torch.allclose(rotate(v, torch.tensor([[1.0, 0.0]]), axis), torch.tensor([[[2.0, -1.0]]]))
+
+
 def test_motion_error_cli_writes_the_three_predictions(tmp_path, capsys):
     from prl_rs.evaluate.cli import main as evaluate_main
 
@@ -334,10 +390,12 @@ def read_rows(path):
         return list(csv.DictReader(f))
 
 
-@pytest.mark.parametrize("predictor", ["constant_velocity", "motion"])
-def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path, predictor):
+@pytest.mark.parametrize(("predictor", "value_states"), [
+    ("constant_velocity", "observed"), ("motion", "observed"), ("static", "afterstate")])
+def test_trains_logs_the_motion_loss_and_resumes_bit_for_bit(tmp_path, predictor, value_states):
     sets = ["belief.motion_loss=0.5", "belief.newest_frame=beside", "il.episodes=16",
-            "il.epochs=4", "rl.episodes=16", f"rl.predictor={predictor}"]
+            "il.epochs=4", "rl.episodes=16", f"rl.predictor={predictor}",
+            f"rl.value_states={value_states}"]
     full, part, a = train_whole_and_resumed(tmp_path, *sets)
     assert any(k.startswith("motion.") for k in a["state_dict"])
     assert a["network"]["motion_loss"] == 0.5

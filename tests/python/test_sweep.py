@@ -170,6 +170,16 @@ def test_shipped_motion_lookahead_weight_sweep_is_motion_lookaheads_row_at_weigh
         for t in base.trials]
 
 
+def test_shipped_afterstate_motion_sweep_is_beliefs_afterstate_row_with_the_head():
+    sweep, belief = load("afterstate_motion"), load("belief")
+    assert sweep.evals == {**belief.evals, "nomemory": ["--no-memory"],
+                           "cvlookahead": ["--predictor", "constant_velocity"]}
+    after = [t for t in belief.trials if t.overrides == {"rl.value_states": "afterstate"}]
+    assert [(t.policy, t.predictor, t.seed, t.overrides) for t in sweep.trials] == [
+        (t.policy, t.predictor, t.seed, {**t.overrides, "belief.motion_loss": 1.0})
+        for t in after]
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
     ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),

@@ -16,7 +16,13 @@ predictions made from the entry's observed frames alone:
   axes turn with the robot's goal direction from frame to frame, and that
   turn, not the humans' motion, dominates the difference.
 
-All velocities are in the newest frame's robot-centric axes, so ``mse``
+A head trained on afterstates (``rl.value_states = "afterstate"``) is asked
+on the states it learned on: the entry's frames one step on, the newest slot
+the robot after its move beside the crowd as last observed (``train/memory.py``).
+Its coming step is the same step; every prediction and the target are then in
+the moved robot's axes (the feature difference rotated into them).
+
+All velocities are in the newest slot's robot-centric axes, so ``mse``
 ((m/s)^2, the mean over entries, humans and both axes) is the quantity of the
 run's ``motion_loss`` log column. ``step_error_m`` is the mean (and
 ``p95_step_error_m`` the 95th percentile) distance in metres between a
@@ -35,7 +41,8 @@ import numpy as np
 import torch
 
 from prl_rs.evaluate.runner import _step, make_batch_env
-from prl_rs.train.motion import observed_velocities
+from prl_rs.train.memory import ROBOT_DIM
+from prl_rs.train.motion import goal_axis, observed_velocities
 from prl_rs.train.rollout import run_round, transitions, unpack
 
 PREDICTIONS = ("motion_head", "constant_velocity", "static", "feature_difference")
@@ -77,19 +84,25 @@ def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
         raise ValueError("no entries to score")
     human_dim = agent.transform.human_dim
     newest = states[:, -1]
-    target = observed_velocities(newest, next_frames, human_dim, time_step)
+    afterstates = getattr(agent, "afterstates", False)
+    axes = next_frames if afterstates else newest  # the head's newest slot's robot
+    asked = afterstate_frames(states, next_frames) if afterstates else states
+    target = observed_velocities(newest, next_frames, human_dim, time_step, axes)
     head, naive = [], []
     for start in range(0, states.shape[0], _BATCH):
-        robot, humans = unpack(states[start : start + _BATCH], human_dim)
-        feats = agent.transform(robot, humans)  # (b, k, H, 13): [robot 6 | px', py', ...]
-        head.append(network.motions(feats))
-        step = (feats[:, -1, :, 6:8] - feats[:, -2, :, 6:8]) / time_step
+        part = slice(start, start + _BATCH)
+        head.append(network.motions(agent.transform(*unpack(asked[part], human_dim))))
+        feats = agent.transform(*unpack(states[part], human_dim))  # (b, k, H, 13)
+        step = (feats[:, -1, :, 6:8] - feats[:, -2, :, 6:8]) / time_step  # [robot 6 | px', py']
         naive.append(step + feats[:, -1, :, 4:6])  # + the robot's (vx', vy')
+    feature_difference = torch.cat(naive)
+    if afterstates:
+        feature_difference = rotate(feature_difference, goal_axis(newest), goal_axis(axes))
     predictions = {
         "motion_head": torch.cat(head),
-        "feature_difference": torch.cat(naive),
+        "feature_difference": feature_difference,
         "constant_velocity": observed_velocities(states[:, -2], newest, human_dim, time_step,
-                                                 axes=newest),
+                                                 axes=axes),
         "static": torch.zeros_like(target),
     }
     out: dict[str, Any] = {"entries": int(states.shape[0]), "humans": int(target.shape[1])}
@@ -99,3 +112,20 @@ def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
         out[name] = {"mse": float(err.square().mean()), "step_error_m": float(step.mean()),
                      "p95_step_error_m": float(np.percentile(step.numpy(), 95))}
     return out
+
+
+def afterstate_frames(states: torch.Tensor, next_frames: torch.Tensor) -> torch.Tensor:
+    """The afterstates (M, k, F) of entries: the frames one step on, the newest slot the next
+    frame's robot beside the state's newest crowd (``train/memory.py``'s view)."""
+    newest = torch.cat([next_frames[:, :ROBOT_DIM], states[:, -1, ROBOT_DIM:]], dim=1)
+    return torch.cat([states[:, 1:], newest[:, None]], dim=1)
+
+
+def rotate(vectors: torch.Tensor, from_axis: torch.Tensor, to_axis: torch.Tensor) -> torch.Tensor:
+    """Vectors (M, H, 2) in the robot-centric axes whose x is ``from_axis`` (M, 2, unit) ->
+    the same vectors in the axes whose x is ``to_axis``."""
+    c, s = (from_axis[:, None, 0], from_axis[:, None, 1])
+    wx = vectors[..., 0] * c - vectors[..., 1] * s
+    wy = vectors[..., 0] * s + vectors[..., 1] * c
+    c, s = (to_axis[:, None, 0], to_axis[:, None, 1])
+    return torch.stack([wx * c + wy * s, wy * c - wx * s], dim=-1)

@@ -321,10 +321,11 @@ def check_motion_loss(cfg: dict[str, Any]) -> None:
         # A target differences row i of two frames: with shuffled rows, two humans.
         raise ValueError("belief.motion_loss > 0 needs the humans' rows kept "
                          "(env.shuffle_humans = false): a target pairs row i of two frames")
-    if cfg["rl"]["value_states"] != "observed":
-        # The targets are the velocities after an observed state's newest frame.
-        raise ValueError("belief.motion_loss > 0 needs rl.value_states = 'observed', got "
-                         f"{cfg['rl']['value_states']!r}")
+    if cfg["rl"]["value_states"] == "lookahead":
+        # The targets are the velocities after a state's last observed crowd; a lookahead
+        # state's newest slot shows the crowd of the frame before, so its coming step is past.
+        raise ValueError("belief.motion_loss > 0 needs rl.value_states = 'observed' or "
+                         f"'afterstate', got {cfg['rl']['value_states']!r}")
 
 
 def check_value_states(cfg: dict[str, Any]) -> None:

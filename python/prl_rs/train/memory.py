@@ -13,8 +13,12 @@ once when the entry is pushed: the transform of a frame depends on that frame
 alone, so a gradient step can gather the features of a batch instead of
 recomputing them for the state and again for the next state. The cache is
 derived data: it is rebuilt from the frames on load, never saved. So is the
-cache of motion targets (``motion``, a function of an entry's newest state
-frame and next frame: ``train/motion.py``), kept only when one is given.
+cache of motion targets (``motion``, a function of an entry's newest observed
+state frame, its next frame and the frame whose robot-centric axes the state's
+newest slot is in: ``train/motion.py``), kept only when one is given. The
+target is the humans' motion over the step after the state's last observed
+crowd: with ``"afterstate"`` the same step as with ``"observed"`` (the one the
+robot's move spans), in the axes of the robot after the move.
 
 ``value_states`` (``rl.value_states``; docs/design.md, "Learning on the
 lookahead's states") chooses the states an entry yields; the raw frames stored
@@ -93,9 +97,11 @@ class ReplayMemory:
         self.is_fixed = torch.zeros(self.capacity, dtype=torch.bool)
         self.featurize = featurize
         self.features: torch.Tensor | None = None  # (capacity, k + 1, H, 13), allocated lazily
-        if motion is not None and value_states != "observed":
-            raise ValueError("motion targets are defined on observed states only "
-                             f"(rl.value_states = 'observed'), got {value_states!r}")
+        if motion is not None and value_states == "lookahead":
+            # Its newest slot shows the crowd of the frame before: the coming step is past.
+            raise ValueError("motion targets are defined on observed states and afterstates "
+                             f"(rl.value_states = 'observed' or 'afterstate'), got "
+                             f"{value_states!r}")
         self.motion = motion
         self.motion_cache: torch.Tensor | None = None  # (capacity, H, 2), allocated lazily
         self.position = 0  # next slot to write
@@ -139,7 +145,9 @@ class ReplayMemory:
 
     def _featurize(self, idx: torch.Tensor) -> None:
         if self.motion is not None:
-            targets = self.motion(self.states[idx, -1], self.next_frames[idx])
+            # An afterstate's newest slot is the robot after the move: the next frame's axes.
+            axes = self.next_frames[idx] if self.value_states == "afterstate" else None
+            targets = self.motion(self.states[idx, -1], self.next_frames[idx], axes)
             if self.motion_cache is None:
                 self.motion_cache = torch.zeros(self.capacity, *targets.shape[1:])
             self.motion_cache[idx] = targets

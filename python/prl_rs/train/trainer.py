@@ -292,8 +292,9 @@ class Trainer:
         feats = transform_canonical(self.transform, robot, humans)
         return feats.reshape(m, j, *feats.shape[1:])
 
-    def _motion_targets(self, newest: torch.Tensor, following: torch.Tensor) -> torch.Tensor:
-        return observed_velocities(newest, following, self.human_dim, self.time_step)
+    def _motion_targets(self, newest: torch.Tensor, following: torch.Tensor,
+                        axes: torch.Tensor | None) -> torch.Tensor:
+        return observed_velocities(newest, following, self.human_dim, self.time_step, axes)
 
     def _targets(self, idx: torch.Tensor) -> torch.Tensor:
         """TD targets of one batch from raw frames (the path of fast_updates = false)."""
