@@ -616,6 +616,30 @@ def test_orca_baseline_matches_crowdnav_on_500_cases(tmp_path, args, crowdnav):
 
 
 @needs_env
+def test_ship_copies_a_run_with_its_figures_and_a_label_from_its_config(tiny_run, tmp_path):
+    from prl_rs.evaluate.models import ship, shipped_metrics
+
+    ev = tmp_path / "ev"
+    assert main(["--run", str(tiny_run), "--out", str(ev)]) == 0
+    result = json.loads((ev / "metrics.json").read_text())
+    short = tmp_path / "short"
+    assert main(["--run", str(tiny_run), "--cases", "3", "--out", str(short)]) == 0
+    with pytest.raises(ValueError, match="500 test cases"):
+        ship(tiny_run, "x", metrics=short, root=tmp_path / "models")
+    # An evaluation whose label predates a tag: the shipped label comes from the config.
+    result["label"] = "stale"
+    (ev / "metrics.json").write_text(json.dumps(result))
+    out = ship(tiny_run, "tiny", metrics=ev, root=tmp_path / "models")
+    assert sorted(p.name for p in out.iterdir()) == [
+        "config.toml", "model.pt", "run_info.json", "shipped_metrics.json"]
+    info = shipped_metrics(out)
+    metrics = result["runs"][0]["metrics"]
+    assert info["test"]["success_rate"] == metrics["success_rate"]
+    assert info["test"]["num_cases"] == 500 and info["source"] == tiny_run.name
+    assert info["identity"]["label"] == "P-RL (const. vel.)"
+
+
+@needs_env
 def test_shipped_models_list_and_evaluate(tmp_path, capsys):
     from prl_rs.evaluate.models import list_models, shipped_metrics
 

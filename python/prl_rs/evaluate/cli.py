@@ -60,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="NAME",
         help="a trained model shipped with the package (prl, prl-static, sarl, "
-        "sarl-static; see --list-models), evaluated like a --run",
+        "sarl-static, belief; see --list-models), evaluated like a --run",
     )
     what.add_argument(
         "--list-models",

@@ -4,17 +4,21 @@ Each model is a run directory inside the package (``prl_rs/models/<name>/``)
 cut to what evaluation needs: ``model.pt``, ``config.toml`` (the run's
 resolved config), ``run_info.json`` (the commit that trained it) and
 ``shipped_metrics.json`` (its 500-case test figures when it was shipped,
-written by ``python -m prl_rs.evaluate --ship RUN --as NAME``). Models are
-seed 0 of the Table 1 sweep (docs/RESULTS.md), not a picked best seed.
+written by ``ship``). Models are seed 0 of their sweep row (the Table 1
+sweep's, and Belief-RL's best row of the ``belief`` sweep: docs/RESULTS.md),
+not a picked best seed.
 """
 
 from __future__ import annotations
 
 import json
 import shutil
+import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+from prl_rs.evaluate import identity as ident
 
 SHIPPED_FILES = ("model.pt", "config.toml", "run_info.json")
 METRICS_FILE = "shipped_metrics.json"
@@ -67,6 +71,10 @@ def ship(run_dir: Path, name: str, metrics: Path | None = None, root: Path | Non
     summary = {k: metrics.get(k) for k in keys}
     identity = {k: result.get(k) for k in ("method", "policy", "predictor", "observability",
                                            "il_source", "train_seed", "git_commit", "label")}
+    # The label from the run's own config: an evaluation made before a variant's tag
+    # existed would ship a label that hides the variant.
+    run_cfg = tomllib.loads((run_dir / "config.toml").read_text())
+    identity["label"] = ident.label(ident.run_identity(run_dir, run_cfg, result.get("policy")))
     (out / METRICS_FILE).write_text(json.dumps({"identity": identity, "test": summary,
                                                 "source": run_dir.name}, indent=2) + "\n")
     return out
