@@ -2,7 +2,7 @@
 
 Table 1 and the generalisation table are written by hand from
 results/sweep-table1/summary.json, the Belief-RL table from
-results/sweep-{belief,belief_beside,motion,motion_lookahead,motion_weight}/summary.json; this catches a figure mistyped or
+results/sweep-<name>/summary.json for each name in BELIEF_SWEEPS; this catches a figure mistyped or
 left stale when a sweep gains trials.
 """
 
@@ -21,7 +21,8 @@ SUMMARY = ROOT / "results" / "sweep-table1" / "summary.json"
 # the generalisation table's columns, left to right, as eval set names
 GENERALISATION_SETS = ["test", "square", "h10", "visible"]
 BELIEF_HEADING = "### Belief-RL: every finished row"
-BELIEF_SWEEPS = ["belief", "belief_beside", "motion", "motion_lookahead", "motion_weight"]  # results/sweep-<name>, in the table's order
+BELIEF_SWEEPS = ["belief", "belief_beside", "motion", "motion_lookahead", "motion_weight",
+                 "motion_lookahead_weight"]  # results/sweep-<name>, in the table's order
 BELIEF_OTHER_SETS = ["h10", "mixed", "square", "shuffled"]  # after the test set's columns
 
 
