@@ -22,7 +22,7 @@ SUMMARY = ROOT / "results" / "sweep-table1" / "summary.json"
 GENERALISATION_SETS = ["test", "square", "h10", "visible"]
 BELIEF_HEADING = "### Belief-RL: every finished row"
 BELIEF_SWEEPS = ["belief", "belief_beside", "motion", "motion_lookahead", "motion_weight",
-                 "motion_lookahead_weight"]  # results/sweep-<name>, in the table's order
+                 "motion_lookahead_weight", "afterstate_motion"]  # results/sweep-<name>, in the table's order
 BELIEF_OTHER_SETS = ["h10", "mixed", "square", "shuffled"]  # after the test set's columns
 
 
