@@ -373,6 +373,7 @@ def test_motion_error_cli_writes_the_three_predictions(tmp_path, capsys):
                           "--out", str(out)]) == 0
     report = json.loads((out / "motion_error.json").read_text())[str(run)]
     assert report["cases"] == 4 and report["lookahead"] == "constant_velocity"
+    assert report["states_scored"] == "observed"
     assert all(report[k]["mse"] >= 0 for k in ("motion_head", "constant_velocity", "static",
                                                  "feature_difference"))
     plain = tmp_path / "plain"

@@ -603,7 +603,9 @@ def cmd_motion_error(args, console: Console) -> int:
         with console.status(f"{src.name}: {len(seeds)} episodes"):
             states, next_frames = agent_entries(agent, cfg, seeds, args.threads)
         errors = motion_errors(agent, states, next_frames, float(cfg["time_step"]))
-        report_[src.source] = {"cases": len(seeds), "lookahead": agent.predictor, **errors}
+        scored = "afterstate" if agent.afterstates else "observed"  # motion_error.py
+        report_[src.source] = {"cases": len(seeds), "lookahead": agent.predictor,
+                               "states_scored": scored, **errors}
         table = _table(f"{src.name}: each human's next step, {errors['entries']} states "
                        f"of {len(seeds)} episodes ({agent.predictor} lookahead)",
                        ("prediction", "MSE (m/s)^2", "step error (m)", "p95 (m)"))
