@@ -41,8 +41,8 @@ import numpy as np
 import torch
 
 from prl_rs.evaluate.runner import _step, make_batch_env
-from prl_rs.train.memory import ROBOT_DIM
-from prl_rs.train.motion import goal_axis, observed_velocities
+from prl_rs.train.memory import afterstate_frames
+from prl_rs.train.motion import goal_axis, into_axes, observed_velocities, out_of_axes
 from prl_rs.train.rollout import run_round, transitions, unpack
 
 PREDICTIONS = ("motion_head", "constant_velocity", "static", "feature_difference")
@@ -84,7 +84,7 @@ def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
         raise ValueError("no entries to score")
     human_dim = agent.transform.human_dim
     newest = states[:, -1]
-    afterstates = getattr(agent, "afterstates", False)
+    afterstates = agent.afterstates
     axes = next_frames if afterstates else newest  # the head's newest slot's robot
     asked = afterstate_frames(states, next_frames) if afterstates else states
     target = observed_velocities(newest, next_frames, human_dim, time_step, axes)
@@ -114,18 +114,7 @@ def motion_errors(agent: Any, states: torch.Tensor, next_frames: torch.Tensor,
     return out
 
 
-def afterstate_frames(states: torch.Tensor, next_frames: torch.Tensor) -> torch.Tensor:
-    """The afterstates (M, k, F) of entries: the frames one step on, the newest slot the next
-    frame's robot beside the state's newest crowd (``train/memory.py``'s view)."""
-    newest = torch.cat([next_frames[:, :ROBOT_DIM], states[:, -1, ROBOT_DIM:]], dim=1)
-    return torch.cat([states[:, 1:], newest[:, None]], dim=1)
-
-
 def rotate(vectors: torch.Tensor, from_axis: torch.Tensor, to_axis: torch.Tensor) -> torch.Tensor:
     """Vectors (M, H, 2) in the robot-centric axes whose x is ``from_axis`` (M, 2, unit) ->
     the same vectors in the axes whose x is ``to_axis``."""
-    c, s = (from_axis[:, None, 0], from_axis[:, None, 1])
-    wx = vectors[..., 0] * c - vectors[..., 1] * s
-    wy = vectors[..., 0] * s + vectors[..., 1] * c
-    c, s = (to_axis[:, None, 0], to_axis[:, None, 1])
-    return torch.stack([wx * c + wy * s, wy * c - wx * s], dim=-1)
+    return into_axes(out_of_axes(vectors, from_axis), to_axis)

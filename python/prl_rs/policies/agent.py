@@ -48,7 +48,7 @@ import torch
 from prl_rs.policies.common import ValueNetwork
 from prl_rs.policies.prl import PRL
 from prl_rs.policies.state import StateTransform
-from prl_rs.train.motion import goal_axis
+from prl_rs.train.motion import goal_axis, out_of_axes
 
 PREDICTORS = ("constant_velocity", "static", "oracle", "learned", "motion")
 # The states the value was learned on (rl.value_states; train/memory.py has the views).
@@ -209,9 +209,7 @@ class ValueAgent:
             idx = torch.as_tensor(rows, dtype=torch.long)
             feats = self.transform(self.robot_hist[idx], self.human_hist[idx])
             vel = self.network.motions(feats).double()  # (n, H, 2), the head's axes
-            cos_r, sin_r = goal_axis(torch.as_tensor(robot[rows]))[:, None].unbind(-1)
-            vx, vy = vel[..., 0], vel[..., 1]
-            world = torch.stack([vx * cos_r - vy * sin_r, vx * sin_r + vy * cos_r], dim=-1)
+            world = out_of_axes(vel, goal_axis(torch.as_tensor(robot[rows])))
             positions[rows] += world.numpy() * self.time_step
         return positions
 

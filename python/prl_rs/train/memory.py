@@ -60,6 +60,14 @@ def _window(full: torch.Tensor, start: int, k: int, lagged: bool) -> torch.Tenso
     return out
 
 
+def afterstate_frames(states: torch.Tensor, next_frames: torch.Tensor) -> torch.Tensor:
+    """The afterstates (M, k, F) of entries' states (M, k, F) and next frames (M, F): the
+    state view of ``value_states = "afterstate"`` (the frames one step on, the newest with
+    the crowd of the state's newest frame)."""
+    full = torch.cat([states, next_frames[:, None]], dim=1)
+    return _window(full, 1, states.shape[1], lagged=True)
+
+
 class ReplayMemory:
     def __init__(self, capacity: int, history: int, frame_dim: int,
                  featurize: Callable[[torch.Tensor], torch.Tensor] | None = None,

@@ -32,9 +32,21 @@ def observed_velocities(newest: torch.Tensor, following: torch.Tensor, human_dim
     humans_now = newest[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
     humans_next = following[:, ROBOT_DIM:].reshape(m, -1, human_dim)[..., :2]
     vel = (humans_next - humans_now) / time_step  # world axes (M, H, 2)
-    cos_r, sin_r = goal_axis(axes)[:, None].unbind(-1)
-    vx, vy = vel[..., 0], vel[..., 1]
+    return into_axes(vel, goal_axis(axes))
+
+
+def into_axes(vectors: torch.Tensor, axis: torch.Tensor) -> torch.Tensor:
+    """World vectors (M, H, 2) -> the robot-centric axes whose x is ``axis`` (M, 2, unit)."""
+    cos_r, sin_r = axis[:, None].unbind(-1)
+    vx, vy = vectors[..., 0], vectors[..., 1]
     return torch.stack([vx * cos_r + vy * sin_r, vy * cos_r - vx * sin_r], dim=-1)
+
+
+def out_of_axes(vectors: torch.Tensor, axis: torch.Tensor) -> torch.Tensor:
+    """Vectors (M, H, 2) in the robot-centric axes whose x is ``axis`` -> world axes."""
+    cos_r, sin_r = axis[:, None].unbind(-1)
+    vx, vy = vectors[..., 0], vectors[..., 1]
+    return torch.stack([vx * cos_r - vy * sin_r, vx * sin_r + vy * cos_r], dim=-1)
 
 
 def goal_axis(frames: torch.Tensor) -> torch.Tensor:
