@@ -209,17 +209,43 @@ def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
         assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, sweeps {w}"
 
 
-if __name__ == "__main__":  # print the generated tables' rows, to paste into RESULTS.md
-    for cells in belief_table_rows():
-        print("| " + " | ".join(f"`{c}`" if i == 3 and c != "-" else c
-                                 for i, c in enumerate(cells)) + " |")
-    print()
-    for cells in memory_table_rows():
-        print("| " + " | ".join(f"`{c}`" if i == 0 else c for i, c in enumerate(cells)) + " |")
-    print()
-    for cells in lookahead_table_rows():
-        print("| " + " | ".join(f"`{c}`" if i in (0, 3) else c for i, c in enumerate(cells))
-              + " |")
-    print()
-    for cells in motion_error_rows():
-        print("| " + " | ".join(f"`{c}`" if i == 0 else c for i, c in enumerate(cells)) + " |")
+def _markdown(cells: list[str], code: set[int]) -> str:
+    """One table row, the cells at ``code`` in code marks (overrides: only when set)."""
+    return "| " + " | ".join(f"`{c}`" if i in code and c != "-" else c
+                             for i, c in enumerate(cells)) + " |"
+
+
+# each generated table: its heading, its rows and the columns shown as code
+GENERATED = [
+    (BELIEF_HEADING, belief_table_rows, {3}),
+    (MEMORY_HEADING, memory_table_rows, {0}),
+    (LOOKAHEAD_HEADING, lookahead_table_rows, {0, 3}),
+    (MOTION_ERROR_HEADING, motion_error_rows, {0}),
+]
+
+
+def rewrite_generated_tables() -> None:
+    """Replace the body of each generated table in RESULTS.md by the files' rows (the
+    header, the rule and every other line stay as written)."""
+    lines = RESULTS.read_text().splitlines()
+    for heading, rows, code in GENERATED:
+        first = next(i for i in range(lines.index(heading) + 1, len(lines))
+                     if lines[i].startswith("|"))
+        end = first
+        while end < len(lines) and lines[end].startswith("|"):
+            end += 1
+        lines[first + 2:end] = [_markdown(cells, code) for cells in rows()]
+    RESULTS.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":  # python tests/python/test_results_doc.py [--write]
+    import sys
+
+    if sys.argv[1:] == ["--write"]:
+        rewrite_generated_tables()
+    else:  # print the generated tables' rows, to paste into RESULTS.md
+        for heading, rows, code in GENERATED:
+            print(heading)
+            for cells in rows():
+                print(_markdown(cells, code))
+            print()
