@@ -326,12 +326,19 @@ def test_belief_sweep_ablates_the_learned_predictor():
     learned = [t for t in sweep.trials if t.predictor == "learned"]
     assert {t.policy for t in learned} == {"belief"} and {t.seed for t in learned} == {0, 1, 2}
     assert {t.id for t in learned} == {f"belief-learned-partial-seed{s}" for s in (0, 1, 2)}
-    # 35 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
-    # the replay-rule row was added on 2026-12-18 (--amend), three seeds.
-    assert len(sweep.trials) == 35
-    replayed = [t.id for t in sweep.trials if "rl.replay_timeouts" in t.overrides]
-    assert replayed == [f"belief-constant_velocity-partial-rl.replay_timeouts=true-seed{s}"
-                        for s in (0, 1, 2)]
+    # 38 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
+    # the replay-rule row was added on 2026-12-18 (--amend), three seeds, and on 2026-12-19
+    # the identity and history ablations moved onto it (the history rows had not started).
+    assert len(sweep.trials) == 38
+    replayed = [t.id for t in sweep.trials
+                if t.overrides.get("rl.replay_timeouts") is True and t.seed == 0]
+    assert replayed == ["belief-constant_velocity-partial-rl.replay_timeouts=true-seed0",
+                        "belief-constant_velocity-partial-env.shuffle_humans=true"
+                        "+rl.replay_timeouts=true-seed0",
+                        *(f"belief-constant_velocity-partial-belief.history={k}"
+                          "+rl.replay_timeouts=true-seed0" for k in (1, 2, 8))]
+    assert not [t for t in sweep.trials
+                if "belief.history" in t.overrides and "rl.replay_timeouts" not in t.overrides]
     assert {t.seed for t in sweep.trials if t.policy == "prl"} == {0}
 
 

@@ -209,6 +209,56 @@ def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
         assert [c.strip("`") for c in cells] == w, f"RESULTS.md {cells}, sweeps {w}"
 
 
+ABLATION_HEADING = "### The identity and history ablations"
+# (ablation, setting, trial of results/sweep-belief): seed 0 of each row, beside its base row
+ABLATION_TRIALS = [
+    ("predictor", "static", "belief-static-partial-seed0"),
+    ("predictor", "const. vel.", "belief-constant_velocity-partial-seed0"),
+    ("predictor", "learned", "belief-learned-partial-seed0"),
+    ("identity", "static, kept", "belief-static-partial-seed0"),
+    ("identity", "static, shuffled", "belief-static-partial-env.shuffle_humans=true-seed0"),
+    ("identity", "const. vel., kept", "belief-constant_velocity-partial-seed0"),
+    ("identity", "const. vel., shuffled",
+     "belief-constant_velocity-partial-env.shuffle_humans=true-seed0"),
+    ("identity", "const. vel. + timeouts replayed, kept",
+     "belief-constant_velocity-partial-rl.replay_timeouts=true-seed0"),
+    ("identity", "const. vel. + timeouts replayed, shuffled",
+     "belief-constant_velocity-partial-env.shuffle_humans=true+rl.replay_timeouts=true-seed0"),
+    *(("history", f"k = {k}, const. vel. + timeouts replayed",
+       f"belief-constant_velocity-partial-belief.history={k}+rl.replay_timeouts=true-seed0")
+      for k in (1, 2)),
+    ("history", "k = 4 (default), const. vel. + timeouts replayed",
+     "belief-constant_velocity-partial-rl.replay_timeouts=true-seed0"),
+    ("history", "k = 8, const. vel. + timeouts replayed",
+     "belief-constant_velocity-partial-belief.history=8+rl.replay_timeouts=true-seed0"),
+]
+
+
+def _success(path: Path) -> str:
+    m = json.loads(path.read_text())["runs"][0]["metrics"]
+    return f"{m['success_rate']:.3f} ({m['collision_rate']:.3f})"
+
+
+def ablation_rows() -> list[list[str]]:
+    """Per exported ablation trial: its test-set figures, 10 humans and rows shuffled at test
+    (success (collision)), and its test-set success without memory where evaluated."""
+    rows = []
+    for ablation, setting, trial in ABLATION_TRIALS:
+        d = ROOT / "results" / "sweep-belief" / "trials" / trial
+        if not (d / "eval-test" / "metrics.json").is_file():
+            continue  # not run yet (RESULTS.md says which are running)
+        nomemory = MEMORY / trial / "metrics.json"
+        rows.append([ablation, setting, trial, _rates(d / "eval-test" / "metrics.json"),
+                     _success(d / "eval-h10" / "metrics.json"),
+                     _success(d / "eval-shuffled" / "metrics.json"),
+                     _success(nomemory) if nomemory.is_file() else "-"])
+    return rows
+
+
+def test_ablation_table_has_the_trials_figures(available):
+    assert_table_is(ABLATION_HEADING, ablation_rows())
+
+
 def _markdown(cells: list[str], code: set[int]) -> str:
     """One table row, the cells at ``code`` in code marks (overrides: only when set)."""
     return "| " + " | ".join(f"`{c}`" if i in code and c != "-" else c
@@ -221,6 +271,7 @@ GENERATED = [
     (MEMORY_HEADING, memory_table_rows, {0}),
     (LOOKAHEAD_HEADING, lookahead_table_rows, {0, 3}),
     (MOTION_ERROR_HEADING, motion_error_rows, {0}),
+    (ABLATION_HEADING, ablation_rows, {2}),
 ]
 
 
