@@ -260,7 +260,7 @@ def test_ablation_table_has_the_trials_figures(available):
 
 
 def _markdown(cells: list[str], code: set[int]) -> str:
-    """One table row, the cells at ``code`` in code marks (overrides: only when set)."""
+    """One table row, the cells at ``code`` in code marks (a "-", nothing set, stays plain)."""
     return "| " + " | ".join(f"`{c}`" if i in code and c != "-" else c
                              for i, c in enumerate(cells)) + " |"
 
