@@ -106,8 +106,13 @@ MEMORY_HEADING = "### What the memory is worth at test time (`evaluate --no-memo
 MEMORY = ROOT / "results" / "memory-ablation"
 
 
+def _metrics(path: Path) -> dict:
+    """The test figures of an evaluation's metrics.json (one run per file here)."""
+    return json.loads(path.read_text())["runs"][0]["metrics"]
+
+
 def _rates(path: Path) -> str:
-    m = json.loads(path.read_text())["runs"][0]["metrics"]
+    m = _metrics(path)
     return (f"{m['success_rate']:.3f} / {m['collision_rate']:.3f} / {m['timeout_rate']:.3f}, "
             f"{m['nav_time_mean']:.2f} s")
 
@@ -235,7 +240,7 @@ ABLATION_TRIALS = [
 
 
 def _success(path: Path) -> str:
-    m = json.loads(path.read_text())["runs"][0]["metrics"]
+    m = _metrics(path)
     return f"{m['success_rate']:.3f} ({m['collision_rate']:.3f})"
 
 
