@@ -9,6 +9,7 @@ left stale when a sweep gains trials.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -264,6 +265,101 @@ def test_ablation_table_has_the_trials_figures(available):
     assert_table_is(ABLATION_HEADING, ablation_rows())
 
 
+GOALS_HEADING = "### Where the issue's goals stand"
+PREDICTOR_LABEL = {"static": "static", "constant_velocity": "const. vel.", "learned": "learned",
+                   "motion": "motion head"}
+# goal 2's reference: SARL const. vel.'s one seed as the issue quotes it (success, collision, s)
+SARL_REFERENCE = (0.998, 0.002, 11.06)
+
+
+def _three_seed_rows(set_name: str) -> list[tuple[str, dict]]:
+    """(sweep, row) for every Belief-RL row with all three seeds finished on an eval set."""
+    return [(sweep, r) for sweep in BELIEF_SWEEPS
+            for r in finished_rows(set_name, ROOT / "results" / f"sweep-{sweep}" / "summary.json")
+            if r["seeds_done"] >= 3]
+
+
+def _fastest_table1_row() -> tuple[str, float]:
+    """The Table 1 row (three seeds) with the shortest mean navigation time: its label and time."""
+    rows = [r for r in finished_rows("test") if r["seeds_done"] >= 3]
+    r = min(rows, key=lambda r: r["mean"]["nav_time_mean"]["mean"])
+    obs = ", full obs." if r["observability"] == "full" else ""
+    return f"{r['method']}{obs} {PREDICTOR_LABEL[r['predictor']]}", r["mean"]["nav_time_mean"]["mean"]
+
+
+def _means(r: dict) -> tuple[float, float, float]:
+    m = r["mean"]
+    return (m["success_rate"]["mean"], m["collision_rate"]["mean"], m["nav_time_mean"]["mean"])
+
+
+def _shortfalls(r: dict, success: float, collision: float, time: float) -> list[str]:
+    """Each limit the row's three-seed means miss, said with both numbers."""
+    s, c, t = _means(r)
+    return ([f"success {s:.3f} < {success}"] * (s < success)
+            + [f"collision {c:.3f} > {collision}"] * (c > collision)
+            + [f"time {t:.2f} s > {time} s"] * (t > time))
+
+
+def _goal_row(goal: str, asked: str, sweep: str, r: dict, figures: str, per_seed: str,
+              shortfalls: list[str]) -> list[str]:
+    met = "yes" if not shortfalls else "no: " + "; ".join(shortfalls)
+    return [goal, asked, sweep, PREDICTOR_LABEL[r["predictor"]], r["overrides"] or "-",
+            figures, per_seed, met]
+
+
+def goal_rows() -> list[list[str]]:
+    """Each of the issue's three goals against its best Belief-RL row with three seeds: the
+    static rows by test success, every row by test success (then time), every row by success
+    with 10 humans; and whether the three-seed means meet the goal."""
+    test = _three_seed_rows("test")
+    rates = lambda r: " / ".join(_pm(r["mean"][k], 3, d) for k, d in  # noqa: E731
+                                 (("success_rate", 3), ("collision_rate", 3), ("nav_time_mean", 2))) + " s"
+    seeds = lambda r: (", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]) + " success; "  # noqa: E731
+                       + ", ".join(f"{p['nav_time_mean']:.2f}" for p in r["per_seed"]) + " s")
+    rows = []
+    static = [(w, r) for w, r in test if r["predictor"] == "static"]
+    if static:
+        sweep, r = max(static, key=lambda wr: _means(wr[1])[0])
+        rows.append(_goal_row("1. static lookahead, motion from memory",
+                              ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
+                              _shortfalls(r, 0.99, 0.01, 10.8)))
+    fastest, fastest_time = _fastest_table1_row()
+    if test:
+        sweep, r = max(test, key=lambda wr: (_means(wr[1])[0], -_means(wr[1])[2]))
+        s, c, t = SARL_REFERENCE
+        # "a shorter navigation time than every other method": the fastest Table 1 row
+        # binds whenever it is faster than the reference seed
+        miss = _shortfalls(r, s, c, math.inf)
+        limit, by = min((t, "SARL const. vel., one seed"), (fastest_time, fastest))
+        if _means(r)[2] >= limit:
+            miss.append(f"time {_means(r)[2]:.2f} s >= {limit:.2f} s ({by})")
+        rows.append(_goal_row("2. best honest predictor",
+                              f">= {s} / <= {c} / <= {t} s (SARL const. vel., one seed) and "
+                              f"faster than every Table 1 row (fastest: {fastest}, "
+                              f"{fastest_time:.2f} s)", sweep, r, rates(r), seeds(r), miss))
+    h10 = _three_seed_rows("h10")
+    if h10:
+        sweep, r = max(h10, key=lambda wr: _means(wr[1])[0])
+        success = _means(r)[0]
+        rows.append(_goal_row("3. 10 humans, trained on 5", ">= 0.95 success", sweep, r,
+                              f"{success:.3f} success",
+                              ", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]),
+                              [f"success {success:.3f} < 0.95"] * (success < 0.95)))
+    return rows
+
+
+def test_goals_table_has_the_best_three_seed_rows(available):
+    assert_table_is(GOALS_HEADING, goal_rows())
+
+
+def test_goal_rows_judge_a_row_by_its_three_seed_means():
+    row = {"mean": {"success_rate": {"mean": 0.995}, "collision_rate": {"mean": 0.002},
+                    "nav_time_mean": {"mean": 10.9}}}
+    assert _shortfalls(row, 0.99, 0.01, 10.8) == ["time 10.90 s > 10.8 s"]
+    assert _shortfalls(row, 0.998, 0.002, 11.06) == ["success 0.995 < 0.998"]
+    assert _shortfalls(row, 0.99, 0.002, 11.0) == []
+
+
 def _markdown(cells: list[str], code: set[int]) -> str:
     """One table row, the cells at ``code`` in code marks (a "-", nothing set, stays plain)."""
     return "| " + " | ".join(f"`{c}`" if i in code and c != "-" else c
@@ -272,6 +368,7 @@ def _markdown(cells: list[str], code: set[int]) -> str:
 
 # each generated table: its heading, its rows and the columns shown as code
 GENERATED = [
+    (GOALS_HEADING, goal_rows, {4}),
     (BELIEF_HEADING, belief_table_rows, {3}),
     (MEMORY_HEADING, memory_table_rows, {0}),
     (LOOKAHEAD_HEADING, lookahead_table_rows, {0, 3}),
