@@ -216,13 +216,14 @@ def test_belief_table_has_the_two_sweeps_figures_row_by_row(available):
 
 
 ABLATION_HEADING = "### The identity and history ablations"
+# The base row of the ablations with timeouts replayed (const. vel., k = 4, identity kept)
+REPLAYED_BASE = "belief-constant_velocity-partial-rl.replay_timeouts=true-seed0"
 # (ablation, setting, trial of results/sweep-belief): seed 0 of each row, beside its base row
 ABLATION_TRIALS = [
     ("predictor", "static", "belief-static-partial-seed0"),
     ("predictor", "const. vel.", "belief-constant_velocity-partial-seed0"),
     ("predictor", "learned", "belief-learned-partial-seed0"),
-    ("predictor", "const. vel. + timeouts replayed",
-     "belief-constant_velocity-partial-rl.replay_timeouts=true-seed0"),
+    ("predictor", "const. vel. + timeouts replayed", REPLAYED_BASE),
     ("predictor", "learned + timeouts replayed",
      "belief-learned-partial-rl.replay_timeouts=true-seed0"),
     ("identity", "static, kept", "belief-static-partial-seed0"),
@@ -230,15 +231,13 @@ ABLATION_TRIALS = [
     ("identity", "const. vel., kept", "belief-constant_velocity-partial-seed0"),
     ("identity", "const. vel., shuffled",
      "belief-constant_velocity-partial-env.shuffle_humans=true-seed0"),
-    ("identity", "const. vel. + timeouts replayed, kept",
-     "belief-constant_velocity-partial-rl.replay_timeouts=true-seed0"),
+    ("identity", "const. vel. + timeouts replayed, kept", REPLAYED_BASE),
     ("identity", "const. vel. + timeouts replayed, shuffled",
      "belief-constant_velocity-partial-env.shuffle_humans=true+rl.replay_timeouts=true-seed0"),
     *(("history", f"k = {k}, const. vel. + timeouts replayed",
        f"belief-constant_velocity-partial-belief.history={k}+rl.replay_timeouts=true-seed0")
       for k in (1, 2)),
-    ("history", "k = 4 (default), const. vel. + timeouts replayed",
-     "belief-constant_velocity-partial-rl.replay_timeouts=true-seed0"),
+    ("history", "k = 4 (default), const. vel. + timeouts replayed", REPLAYED_BASE),
     ("history", "k = 8, const. vel. + timeouts replayed",
      "belief-constant_velocity-partial-belief.history=8+rl.replay_timeouts=true-seed0"),
 ]
