@@ -328,14 +328,16 @@ def test_belief_sweep_ablates_the_learned_predictor():
     # The learned row without and (added 2026-12-22, --amend) with timeouts replayed.
     assert {t.id for t in learned} == {f"belief-learned-partial{o}-seed{s}" for s in (0, 1, 2)
                                        for o in ("", "-rl.replay_timeouts=true")}
-    # 41 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
+    # 44 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
     # the replay-rule row was added on 2026-12-18 (--amend), three seeds, and on 2026-12-19
-    # the identity and history ablations moved onto it (the history rows had not started).
-    assert len(sweep.trials) == 41
+    # the identity and history ablations moved onto it (the history rows had not started);
+    # the learned and static predictors with the rule followed on 2026-12-22.
+    assert len(sweep.trials) == 44
     replayed = [t.id for t in sweep.trials
                 if t.overrides.get("rl.replay_timeouts") is True and t.seed == 0]
     assert replayed == ["belief-constant_velocity-partial-rl.replay_timeouts=true-seed0",
                         "belief-learned-partial-rl.replay_timeouts=true-seed0",
+                        "belief-static-partial-rl.replay_timeouts=true-seed0",
                         "belief-constant_velocity-partial-env.shuffle_humans=true"
                         "+rl.replay_timeouts=true-seed0",
                         *(f"belief-constant_velocity-partial-belief.history={k}"
