@@ -223,6 +223,8 @@ ABLATION_TRIALS = [
     ("predictor", "static", "belief-static-partial-seed0"),
     ("predictor", "const. vel.", "belief-constant_velocity-partial-seed0"),
     ("predictor", "learned", "belief-learned-partial-seed0"),
+    ("predictor", "static + timeouts replayed",
+     "belief-static-partial-rl.replay_timeouts=true-seed0"),
     ("predictor", "const. vel. + timeouts replayed", REPLAYED_BASE),
     ("predictor", "learned + timeouts replayed",
      "belief-learned-partial-rl.replay_timeouts=true-seed0"),
