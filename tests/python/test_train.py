@@ -243,3 +243,20 @@ def test_full_observability_and_unicycle_train(tmp_path):
     assert Trainer("prl", cfg, tmp_path).run() == "done"
     agent = load_agent(tmp_path)
     assert agent.transform.human_dim == 5 and not agent.transform.holonomic
+
+
+def test_run_info_records_each_environment_that_trained_the_run(tmp_path, monkeypatch):
+    import json
+
+    from prl_rs.train import identity
+
+    first = identity.record_run_info(tmp_path, resumed=False)
+    assert first["environments"] == [identity.environment()]
+    assert first["environments"][0]["torch"] == torch.__version__
+    # A resume on the same machine adds nothing; one under another torch is listed after it.
+    assert identity.record_run_info(tmp_path, resumed=True) == first
+    other = {**identity.environment(), "torch": "0.0.0"}
+    monkeypatch.setattr(identity, "environment", lambda: other)
+    again = identity.record_run_info(tmp_path, resumed=True)
+    assert again["environments"] == [*first["environments"], other]
+    assert json.loads((tmp_path / "run_info.json").read_text()) == again

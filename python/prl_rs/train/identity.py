@@ -3,13 +3,17 @@
 ``run_info.json`` in the run dir holds the git commit of the package source
 at the start of training (``+dirty`` when the working tree had uncommitted
 changes, ``unknown`` outside a git checkout) and, when a run was resumed
-under other code, every commit that trained part of it.
+under other code, every commit that trained part of it. Beside them,
+``environments`` lists every software and CPU setting that trained part of
+it: torch's CPU kernels differ between versions and instruction sets, so
+the same commit and seed can train other weights on another machine.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import platform
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -34,6 +38,16 @@ def git_commit(path: Path | None = None) -> str:
     return commit + ("+dirty" if dirty.stdout.strip() else "")
 
 
+def environment() -> dict[str, str]:
+    """The software and CPU that train here (what decides bit-for-bit repeats)."""
+    import numpy
+    import torch
+
+    return {"python": platform.python_version(), "torch": torch.__version__,
+            "numpy": numpy.__version__, "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "machine": platform.machine()}
+
+
 def read_run_info(run_dir: Path) -> dict[str, Any]:
     path = Path(run_dir) / INFO_FILE
     if not path.is_file():
@@ -51,7 +65,11 @@ def record_run_info(run_dir: Path, resumed: bool) -> dict[str, Any]:
     commits = list(info.get("commits", []))
     if commit not in commits:
         commits.append(commit)
-    info = {"git_commit": info.get("git_commit", commit), "commits": commits}
+    environments = list(info.get("environments", []))
+    if (here := environment()) not in environments:
+        environments.append(here)
+    info = {"git_commit": info.get("git_commit", commit), "commits": commits,
+            "environments": environments}
     tmp = Path(run_dir) / (INFO_FILE + ".tmp")
     tmp.write_text(json.dumps(info, indent=2) + "\n")
     os.replace(tmp, Path(run_dir) / INFO_FILE)
