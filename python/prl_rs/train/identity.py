@@ -5,7 +5,7 @@ at the start of training (``+dirty`` when the working tree had uncommitted
 changes, ``unknown`` outside a git checkout) and, when a run was resumed
 under other code, every commit that trained part of it. Beside them,
 ``environments`` lists every software and CPU setting that trained part of
-it: torch's CPU kernels differ between versions and instruction sets, so
+it: torch's CPU kernels can differ between versions and instruction sets, so
 the same commit and seed can train other weights on another machine.
 """
 
