@@ -38,10 +38,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from prl_rs.train import rollout
 from prl_rs.train.config import build_config
+from prl_rs.train.identity import environment
 from prl_rs.train.trainer import Trainer, make_env
 
 CUT_SCHEDULE = ["il.episodes=200", "il.epochs=5", "rl.episodes=320"]
@@ -197,7 +197,7 @@ def main() -> None:
             print(json.dumps({pol: row}), flush=True)
     report = {
         "machine": platform.processor() or platform.machine(),
-        "torch": torch.__version__,
+        "environment": environment(),  # the same record as a run's run_info.json
         "threads": args.threads,
         "humans": args.humans,
         "load_average_at_start": load_at_start,

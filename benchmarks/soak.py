@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -34,6 +33,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from prl_rs.train.identity import environment
 
 PAGE = os.sysconf("SC_PAGE_SIZE")
 ACTION_POOL = 4096  # pre-drawn random actions, cycled (the sampler is not what is soaked)
@@ -196,7 +197,7 @@ def main(argv=None) -> int:
     unknown = set(cases) - {"single", "vector", "train"}
     if unknown:
         p.error(f"unknown cases {sorted(unknown)}")
-    report = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
+    report = {"machine": {**environment(), "cpus": os.cpu_count(),
                           "load_average": os.getloadavg()},
               "started": time.strftime("%Y-%m-%d %H:%M:%S"), "cases": {}}
     for case in cases:
