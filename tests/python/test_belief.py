@@ -400,11 +400,13 @@ def test_beside_sweep_runs_belief_beside_on_every_row():
 
     sweep = load("belief_beside")
     # 3 predictors x 3 seeds, identity ablation x 2 on seed 0, replay rule x 3 seeds
-    assert len(sweep.trials) == 14
+    # for constant velocity and x 3 for the learned predictor
+    assert len(sweep.trials) == 17
     assert all(t.policy == "belief" and t.overrides["belief.newest_frame"] == "beside"
                for t in sweep.trials)
     assert {t.predictor for t in sweep.trials} == {"static", "constant_velocity", "learned"}
     shuffled = [t for t in sweep.trials if t.overrides.get("env.shuffle_humans")]
     assert len(shuffled) == 2 and {t.seed for t in shuffled} == {0}
     replay = [t for t in sweep.trials if t.overrides.get("rl.replay_timeouts")]
-    assert [(t.predictor, t.seed) for t in replay] == [("constant_velocity", s) for s in (0, 1, 2)]
+    assert sorted((t.predictor, t.seed) for t in replay) == [
+        (p, s) for p in ("constant_velocity", "learned") for s in (0, 1, 2)]
