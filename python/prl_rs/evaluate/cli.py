@@ -137,8 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="the network's frame history is the newest frame repeated at every step, as at "
         "an episode's start: it sees no motion but the lookahead's predicted step (P-RL, "
-        "Belief-RL; a one-frame policy such as CADRL, LSTM-RL or SARL is refused). Measures what its memory is "
-        "worth; the table labels say [no memory]",
+        "Belief-RL; a one-frame policy such as CADRL, LSTM-RL or SARL is refused). "
+        "Measures what its memory is worth; the table labels say [no memory]",
     )
     abl.add_argument(
         "--predictor",
