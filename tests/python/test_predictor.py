@@ -325,14 +325,17 @@ def test_belief_sweep_ablates_the_learned_predictor():
     sweep = load("belief")
     learned = [t for t in sweep.trials if t.predictor == "learned"]
     assert {t.policy for t in learned} == {"belief"} and {t.seed for t in learned} == {0, 1, 2}
-    # The learned row without and (added 2026-12-22, --amend) with timeouts replayed.
-    assert {t.id for t in learned} == {f"belief-learned-partial{o}-seed{s}" for s in (0, 1, 2)
-                                       for o in ("", "-rl.replay_timeouts=true")}
+    # The learned row without and (added 2026-12-22, --amend) with timeouts replayed, and
+    # (2026-12-23, --amend) with them replayed at belief history k = 1.
+    assert {t.id for t in learned} == {
+        f"belief-learned-partial{o}-seed{s}" for s in (0, 1, 2)
+        for o in ("", "-rl.replay_timeouts=true", "-belief.history=1+rl.replay_timeouts=true")}
     # 44 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
     # the replay-rule row was added on 2026-12-18 (--amend), three seeds, and on 2026-12-19
     # the identity and history ablations moved onto it (the history rows had not started);
-    # the learned and static predictors with the rule followed on 2026-12-22.
-    assert len(sweep.trials) == 44
+    # the learned and static predictors with the rule followed on 2026-12-22, the learned
+    # predictor at k = 1 with the rule on 2026-12-23.
+    assert len(sweep.trials) == 47
     replayed = [t.id for t in sweep.trials
                 if t.overrides.get("rl.replay_timeouts") is True and t.seed == 0]
     assert replayed == ["belief-constant_velocity-partial-rl.replay_timeouts=true-seed0",
@@ -341,7 +344,8 @@ def test_belief_sweep_ablates_the_learned_predictor():
                         "belief-constant_velocity-partial-env.shuffle_humans=true"
                         "+rl.replay_timeouts=true-seed0",
                         *(f"belief-constant_velocity-partial-belief.history={k}"
-                          "+rl.replay_timeouts=true-seed0" for k in (1, 2, 8))]
+                          "+rl.replay_timeouts=true-seed0" for k in (1, 2, 8)),
+                        "belief-learned-partial-belief.history=1+rl.replay_timeouts=true-seed0"]
     assert not [t for t in sweep.trials
                 if "belief.history" in t.overrides and "rl.replay_timeouts" not in t.overrides]
     assert {t.seed for t in sweep.trials if t.policy == "prl"} == {0}
