@@ -334,8 +334,8 @@ def test_belief_sweep_ablates_the_learned_predictor():
     # the replay-rule row was added on 2026-12-18 (--amend), three seeds, and on 2026-12-19
     # the identity and history ablations moved onto it (the history rows had not started);
     # the learned and static predictors with the rule followed on 2026-12-22, the learned
-    # predictor at k = 1 with the rule on 2026-12-23.
-    assert len(sweep.trials) == 47
+    # predictor at k = 1 and the afterstate values with the rule on 2026-12-23.
+    assert len(sweep.trials) == 50
     replayed = [t.id for t in sweep.trials
                 if t.overrides.get("rl.replay_timeouts") is True and t.seed == 0]
     assert replayed == ["belief-constant_velocity-partial-rl.replay_timeouts=true-seed0",
@@ -345,7 +345,8 @@ def test_belief_sweep_ablates_the_learned_predictor():
                         "+rl.replay_timeouts=true-seed0",
                         *(f"belief-constant_velocity-partial-belief.history={k}"
                           "+rl.replay_timeouts=true-seed0" for k in (1, 2, 8)),
-                        "belief-learned-partial-belief.history=1+rl.replay_timeouts=true-seed0"]
+                        "belief-learned-partial-belief.history=1+rl.replay_timeouts=true-seed0",
+                        "belief-static-partial-o549e4314-seed0"]
     assert not [t for t in sweep.trials
                 if "belief.history" in t.overrides and "rl.replay_timeouts" not in t.overrides]
     assert {t.seed for t in sweep.trials if t.policy == "prl"} == {0}
