@@ -330,7 +330,7 @@ def test_belief_sweep_ablates_the_learned_predictor():
     assert {t.id for t in learned} == {
         f"belief-learned-partial{o}-seed{s}" for s in (0, 1, 2)
         for o in ("", "-rl.replay_timeouts=true", "-belief.history=1+rl.replay_timeouts=true")}
-    # 44 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
+    # 50 trials: Belief-RL rows on 3 seeds, P-RL on seed 0 only (its 3 seeds are Table 1's);
     # the replay-rule row was added on 2026-12-18 (--amend), three seeds, and on 2026-12-19
     # the identity and history ablations moved onto it (the history rows had not started);
     # the learned and static predictors with the rule followed on 2026-12-22, the learned
