@@ -23,8 +23,11 @@ SUMMARY = ROOT / "results" / "sweep-table1" / "summary.json"
 GENERALISATION_SETS = ["test", "square", "h10", "visible"]
 BELIEF_HEADING = "### Belief-RL: every finished row"
 BELIEF_SWEEPS = ["belief", "belief_beside", "motion", "motion_lookahead", "motion_weight",
-                 "motion_lookahead_weight", "afterstate_motion"]  # results/sweep-<name>, in the table's order
+                 "motion_lookahead_weight", "afterstate_motion", "belief_ratio"]  # results/sweep-<name>, in the table's order
 BELIEF_OTHER_SETS = ["h10", "mixed", "square", "shuffled"]  # after the test set's columns
+# Sweeps whose shared [overrides] (belief_ratio's replay ratio) are not in their trial ids, so
+# their ids repeat another sweep's: an ablation of one of their trials is named SWEEP--ID.
+PREFIXED_SWEEPS = {"belief_ratio"}
 
 
 def table_after(heading: str) -> list[list[str]]:
@@ -46,6 +49,18 @@ def table_after(heading: str) -> list[list[str]]:
 def finished_rows(set_name: str, summary: Path = SUMMARY) -> list[dict]:
     s = json.loads(summary.read_text())
     return [r for r in s["eval_sets"][set_name]["rows"] if r["seeds_done"]]
+
+
+def trial_dir(name: str) -> Path:
+    """The exported sweep trial an ablation's dir name ``ID`` or ``SWEEP--ID`` names."""
+    if "--" in name:
+        sweep, tid = name.split("--", 1)
+        d = ROOT / "results" / f"sweep-{sweep}" / "trials" / tid
+        assert sweep in PREFIXED_SWEEPS and d.is_dir(), name
+        return d
+    (d,) = (p for p in (ROOT / "results").glob(f"sweep-*/trials/{name}")
+            if p.parent.parent.name.removeprefix("sweep-") not in PREFIXED_SWEEPS)
+    return d
 
 
 def belief_table_rows() -> list[list[str]]:
@@ -126,8 +141,7 @@ def memory_table_rows() -> list[list[str]]:
             name, with_memory = d.name[:-len("-nomem")], MEMORY / f"{d.name[:-6]}-mem"
         else:  # a sweep trial: its own test evaluation
             name = d.name
-            (with_memory,) = (ROOT / "results").glob(f"sweep-*/trials/{name}")
-            with_memory = with_memory / "eval-test"
+            with_memory = trial_dir(name) / "eval-test"
         data = json.loads((d / "metrics.json").read_text())
         assert data["memory"] is False, d
         ref = json.loads((with_memory / "metrics.json").read_text())
@@ -159,8 +173,7 @@ LOOKAHEAD = ROOT / "results" / "lookahead-ablation"
 def _own_evaluation(name: str) -> Path:
     """A model's evaluation with its trained lookahead: its sweep trial's eval-test (a
     shipped model is its Table 1 trial's seed 0: ``shipped_metrics.json`` names it)."""
-    (trial,) = (ROOT / "results").glob(f"sweep-*/trials/{name}")
-    return trial / "eval-test" / "metrics.json"
+    return trial_dir(name) / "eval-test" / "metrics.json"
 
 
 def lookahead_table_rows() -> list[list[str]]:
