@@ -180,6 +180,21 @@ def test_shipped_afterstate_motion_sweep_is_beliefs_afterstate_row_with_the_head
         for t in after]
 
 
+def test_shipped_table1_ratio_sweep_is_table1_s_fastest_rows_at_belief_ratio_s_ratio():
+    sweep, table1, ratio = load("table1_ratio"), load("table1"), load("belief_ratio")
+    assert sweep.evals == ratio.evals  # the Belief-RL rows it is compared with
+    plain = {(t.policy, t.predictor, t.observability, t.seed) for t in table1.trials
+             if not t.overrides}
+    rows = {(t.policy, t.predictor, t.observability, t.seed) for t in sweep.trials}
+    assert rows == {(p, "constant_velocity", "partial", s)
+                    for p in ("prl", "sarl") for s in (0, 1, 2)} and rows <= plain
+    # the same ratio as belief_ratio's, named in each id so table1's ids stay apart
+    assert all(t.overrides == {"rl.updates_per_episode": 100} == {
+        k: v for k, v in r.overrides.items() if k == "rl.updates_per_episode"}
+        for t in sweep.trials for r in ratio.trials)
+    assert not {t.id for t in sweep.trials} & {t.id for t in table1.trials}
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     ('bogus = 1\n', r"unknown key\(s\) \['bogus'\]"),
     ("[[grid]]\npolicies = ['dqn']\n", r"grid\[1\]\.policies: \['dqn'\]"),
