@@ -189,9 +189,8 @@ def test_shipped_table1_ratio_sweep_is_table1_s_fastest_rows_at_belief_ratio_s_r
     assert rows == {(p, "constant_velocity", "partial", s)
                     for p in ("prl", "sarl") for s in (0, 1, 2)} and rows <= plain
     # the same ratio as belief_ratio's, named in each id so table1's ids stay apart
-    assert all(t.overrides == {"rl.updates_per_episode": 100} == {
-        k: v for k, v in r.overrides.items() if k == "rl.updates_per_episode"}
-        for t in sweep.trials for r in ratio.trials)
+    assert {r.overrides["rl.updates_per_episode"] for r in ratio.trials} == {100}
+    assert all(t.overrides == {"rl.updates_per_episode": 100} for t in sweep.trials)
     assert not {t.id for t in sweep.trials} & {t.id for t in table1.trials}
 
 
