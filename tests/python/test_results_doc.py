@@ -64,7 +64,7 @@ def trial_dir(name: str) -> Path:
 
 
 def belief_table_rows() -> list[list[str]]:
-    """The cells RESULTS.md's Belief-RL table must hold, from the two sweeps' summaries."""
+    """The cells RESULTS.md's Belief-RL table must hold, from the summaries of BELIEF_SWEEPS."""
     rows = []
     for sweep in BELIEF_SWEEPS:
         summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
