@@ -19,6 +19,8 @@ from prl_rs.sweep.summary import _ci, _pm
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "RESULTS.md"
 SUMMARY = ROOT / "results" / "sweep-table1" / "summary.json"
+# Table 1's methods at CrowdNav's replay ratio; goal 2's time bar counts its rows once exported
+TABLE1_RATIO_SUMMARY = ROOT / "results" / "sweep-table1_ratio" / "summary.json"
 # the generalisation table's columns, left to right, as eval set names
 GENERALISATION_SETS = ["test", "square", "h10", "visible"]
 BELIEF_HEADING = "### Belief-RL: every finished row"
@@ -298,11 +300,15 @@ def _three_seed_rows(set_name: str) -> list[tuple[str, dict]]:
 
 
 def _fastest_table1_row() -> tuple[str, float]:
-    """The Table 1 row (three seeds) with the shortest mean navigation time: its label and time."""
-    rows = [r for r in finished_rows("test") if r["seeds_done"] >= 3]
+    """The Table 1 row (three seeds, at either replay ratio) with the shortest mean navigation
+    time: its label and time."""
+    summaries = [s for s in (SUMMARY, TABLE1_RATIO_SUMMARY) if s.is_file()]
+    rows = [r for s in summaries for r in finished_rows("test", s) if r["seeds_done"] >= 3]
     r = min(rows, key=lambda r: r["mean"]["nav_time_mean"]["mean"])
     obs = ", full obs." if r["observability"] == "full" else ""
-    return f"{r['method']}{obs} {PREDICTOR_LABEL[r['predictor']]}", r["mean"]["nav_time_mean"]["mean"]
+    setting = f", {r['overrides']}" if r["overrides"] else ""
+    return (f"{r['method']}{obs} {PREDICTOR_LABEL[r['predictor']]}{setting}",
+            r["mean"]["nav_time_mean"]["mean"])
 
 
 def _means(r: dict) -> tuple[float, float, float]:
