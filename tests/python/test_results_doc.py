@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -118,6 +119,48 @@ def test_generalisation_table_has_the_sweep_s_figures_row_by_row(available):
             m = r["mean"]
             want = f"{m['success_rate']['mean']:.3f} ({m['collision_rate']['mean']:.3f})"
             assert cells[col] == want, f"{cells[0]} ({cells[1]}), {name}: {cells[col]} != {want}"
+
+
+RATIO_HEADING = "## The replay ratio: Table 1's fastest methods at 100 updates per episode"
+RATIO_SETS = ["h10", "square"]  # after the test set's columns: the sets both sweeps evaluate
+
+
+def _updates_per_episode(row: dict, sweep: str) -> str:
+    """The replay ratio a row trained at, as its first trial's saved config says."""
+    config = ROOT / "results" / f"sweep-{sweep}" / "trials" / row["per_seed"][0]["trial"] / "config.toml"
+    return str(tomllib.loads(config.read_text())["rl"]["updates_per_episode"])
+
+
+def ratio_table_rows() -> list[list[str]]:
+    """Each table1_ratio row with a finished seed, after the Table 1 row it reruns (same
+    method, predictor and observability, no override): test figures, then success (collision)
+    on RATIO_SETS."""
+    key = lambda r: (r["method"], r["predictor"], r["observability"], r["overrides"])  # noqa: E731
+
+    def cells(summary: Path, sweep: str, i: int) -> list[str]:
+        r = finished_rows("test", summary)[i]
+        n, m, p = r["seeds_done"], r["mean"], r["pooled_success"]
+        others = [finished_rows(name, summary)[i] for name in RATIO_SETS]
+        assert all(key(o) == key(r) for o in others)
+        return [r["method"], PREDICTOR_LABEL[r["predictor"]], _updates_per_episode(r, sweep),
+                f"{n}/{r['seeds_planned']}", _pm(m["success_rate"], n),
+                _pm(m["collision_rate"], n), _pm(m["timeout_rate"], n),
+                _pm(m["nav_time_mean"], n, 2), _ci(p["ci95"], p["rate"]),
+                *(f"{o['mean']['success_rate']['mean']:.3f} "
+                  f"({o['mean']['collision_rate']['mean']:.3f})" for o in others)]
+
+    table1 = [key(r) for r in finished_rows("test")]
+    rows = []
+    for i, r in enumerate(finished_rows("test", TABLE1_RATIO_SUMMARY)):
+        rows.append(cells(SUMMARY, "table1", table1.index((*key(r)[:3], ""))))
+        rows.append(cells(TABLE1_RATIO_SUMMARY, "table1_ratio", i))
+    return rows
+
+
+def test_ratio_table_has_both_sweeps_figures(available):
+    if not TABLE1_RATIO_SUMMARY.is_file():
+        pytest.skip("table1_ratio not exported yet")
+    assert_table_is(RATIO_HEADING, ratio_table_rows())
 
 
 MEMORY_HEADING = "### What the memory is worth at test time (`evaluate --no-memory`)"
@@ -398,6 +441,8 @@ GENERATED = [
     (LOOKAHEAD_HEADING, lookahead_table_rows, {0, 3}),
     (MOTION_ERROR_HEADING, motion_error_rows, {0}),
     (ABLATION_HEADING, ablation_rows, {2}),
+    # RESULTS.md gains this table with table1_ratio's first export
+    *([(RATIO_HEADING, ratio_table_rows, set())] if TABLE1_RATIO_SUMMARY.is_file() else []),
 ]
 
 
