@@ -20,7 +20,8 @@ from prl_rs.sweep.summary import _ci, _pm
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "RESULTS.md"
 SUMMARY = ROOT / "results" / "sweep-table1" / "summary.json"
-# Table 1's methods at CrowdNav's replay ratio; goal 2's time bar counts its rows once exported
+# Table 1's two fastest methods at CrowdNav's replay ratio; goal 2's time bar counts its
+# three-seed rows
 TABLE1_RATIO_SUMMARY = ROOT / "results" / "sweep-table1_ratio" / "summary.json"
 # the generalisation table's columns, left to right, as eval set names
 GENERALISATION_SETS = ["test", "square", "h10", "visible"]
@@ -158,8 +159,6 @@ def ratio_table_rows() -> list[list[str]]:
 
 
 def test_ratio_table_has_both_sweeps_figures(available):
-    if not TABLE1_RATIO_SUMMARY.is_file():
-        pytest.skip("table1_ratio not exported yet")
     assert_table_is(RATIO_HEADING, ratio_table_rows())
 
 
@@ -345,8 +344,7 @@ def _three_seed_rows(set_name: str) -> list[tuple[str, dict]]:
 def _fastest_table1_row() -> tuple[str, float]:
     """The Table 1 row (three seeds, at either replay ratio) with the shortest mean navigation
     time: its label and time."""
-    summaries = [s for s in (SUMMARY, TABLE1_RATIO_SUMMARY) if s.is_file()]
-    rows = [r for s in summaries for r in finished_rows("test", s) if r["seeds_done"] >= 3]
+    rows = [r for s in (SUMMARY, TABLE1_RATIO_SUMMARY) for r in finished_rows("test", s) if r["seeds_done"] >= 3]
     r = min(rows, key=lambda r: r["mean"]["nav_time_mean"]["mean"])
     obs = ", full obs." if r["observability"] == "full" else ""
     setting = f", {r['overrides']}" if r["overrides"] else ""
@@ -441,8 +439,7 @@ GENERATED = [
     (LOOKAHEAD_HEADING, lookahead_table_rows, {0, 3}),
     (MOTION_ERROR_HEADING, motion_error_rows, {0}),
     (ABLATION_HEADING, ablation_rows, {2}),
-    # RESULTS.md gains this table with table1_ratio's first export
-    *([(RATIO_HEADING, ratio_table_rows, set())] if TABLE1_RATIO_SUMMARY.is_file() else []),
+    (RATIO_HEADING, ratio_table_rows, set()),
 ]
 
 
