@@ -55,6 +55,19 @@ def finished_rows(set_name: str, summary: Path = SUMMARY) -> list[dict]:
     return [r for r in s["eval_sets"][set_name]["rows"] if r["seeds_done"]]
 
 
+def figure_cells(r: dict) -> list[str]:
+    """A summary row's seeds, rates ± std, time ± std and pooled interval, as the tables show
+    them."""
+    n, m, p = r["seeds_done"], r["mean"], r["pooled_success"]
+    return [f"{n}/{r['seeds_planned']}", _pm(m["success_rate"], n), _pm(m["collision_rate"], n),
+            _pm(m["timeout_rate"], n), _pm(m["nav_time_mean"], n, 2), _ci(p["ci95"], p["rate"])]
+
+
+def success_cell(r: dict) -> str:
+    """A summary row's mean success (collision), as the tables of other eval sets show it."""
+    return f"{r['mean']['success_rate']['mean']:.3f} ({r['mean']['collision_rate']['mean']:.3f})"
+
+
 def trial_dir(name: str) -> Path:
     """The exported sweep trial an ablation's dir name ``ID`` or ``SWEEP--ID`` names."""
     if "--" in name:
@@ -75,16 +88,11 @@ def belief_table_rows() -> list[list[str]]:
         test = finished_rows("test", summary)
         others = {name: finished_rows(name, summary) for name in BELIEF_OTHER_SETS}
         for i, r in enumerate(test):
-            n, m, p = r["seeds_done"], r["mean"], r["pooled_success"]
-            cells = [r["method"], r["predictor"], sweep, r["overrides"] or "-",
-                     f"{n}/{r['seeds_planned']}", _pm(m["success_rate"], n),
-                     _pm(m["collision_rate"], n), _pm(m["timeout_rate"], n),
-                     _pm(m["nav_time_mean"], n, 2), _ci(p["ci95"], p["rate"])]
+            cells = [r["method"], r["predictor"], sweep, r["overrides"] or "-", *figure_cells(r)]
             for name in BELIEF_OTHER_SETS:
                 o = others[name][i]
                 assert (o["predictor"], o["overrides"]) == (r["predictor"], r["overrides"])
-                cells.append(f"{o['mean']['success_rate']['mean']:.3f} "
-                             f"({o['mean']['collision_rate']['mean']:.3f})")
+                cells.append(success_cell(o))
             rows.append(cells)
     return rows
 
@@ -100,10 +108,7 @@ def test_table1_has_the_sweep_s_figures_row_by_row(available):
     rows = finished_rows("test")
     assert len(doc) == len(rows), "a row is missing from or extra in RESULTS.md's Table 1"
     for cells, r in zip(doc, rows, strict=True):
-        n, m, p = r["seeds_done"], r["mean"], r["pooled_success"]
-        want = [f"{n}/{r['seeds_planned']}", _pm(m["success_rate"], n),
-                _pm(m["collision_rate"], n), _pm(m["timeout_rate"], n),
-                _pm(m["nav_time_mean"], n, 2), _ci(p["ci95"], p["rate"])]
+        want = figure_cells(r)
         assert cells[0].startswith(r["method"]), (cells, r["method"])
         assert cells[2:8] == want, f"{cells[0]} ({cells[1]}): RESULTS.md {cells[2:8]}, sweep {want}"
 
@@ -116,9 +121,7 @@ def test_generalisation_table_has_the_sweep_s_figures_row_by_row(available):
         test_row = per_set["test"][i]
         assert cells[0].startswith(test_row["method"]) and cells[2] == str(test_row["seeds_done"])
         for col, name in enumerate(GENERALISATION_SETS, start=3):
-            r = per_set[name][i]
-            m = r["mean"]
-            want = f"{m['success_rate']['mean']:.3f} ({m['collision_rate']['mean']:.3f})"
+            want = success_cell(per_set[name][i])
             assert cells[col] == want, f"{cells[0]} ({cells[1]}), {name}: {cells[col]} != {want}"
 
 
@@ -140,15 +143,10 @@ def ratio_table_rows() -> list[list[str]]:
 
     def cells(summary: Path, sweep: str, i: int) -> list[str]:
         r = finished_rows("test", summary)[i]
-        n, m, p = r["seeds_done"], r["mean"], r["pooled_success"]
         others = [finished_rows(name, summary)[i] for name in RATIO_SETS]
         assert all(key(o) == key(r) for o in others)
         return [r["method"], PREDICTOR_LABEL[r["predictor"]], _updates_per_episode(r, sweep),
-                f"{n}/{r['seeds_planned']}", _pm(m["success_rate"], n),
-                _pm(m["collision_rate"], n), _pm(m["timeout_rate"], n),
-                _pm(m["nav_time_mean"], n, 2), _ci(p["ci95"], p["rate"]),
-                *(f"{o['mean']['success_rate']['mean']:.3f} "
-                  f"({o['mean']['collision_rate']['mean']:.3f})" for o in others)]
+                *figure_cells(r), *map(success_cell, others)]
 
     table1 = [key(r) for r in finished_rows("test")]
     rows = []
