@@ -160,6 +160,54 @@ def test_ratio_table_has_both_sweeps_figures(available):
     assert_table_is(RATIO_HEADING, ratio_table_rows())
 
 
+ROUTE_HEADING = "### Where the time goes: route length, speed and comfort (test set)"
+# (sweep, policy, predictor, observability, overrides) of each row, in the table's order: goal 2's
+# rivals at both replay ratios, then Belief-RL's goal rows at both
+ROUTE_ROWS = [
+    ("table1", "prl", "constant_velocity", "partial", ""),
+    ("table1_ratio", "prl", "constant_velocity", "partial", "rl.updates_per_episode=100"),
+    ("table1", "sarl", "constant_velocity", "partial", ""),
+    ("table1_ratio", "sarl", "constant_velocity", "partial", "rl.updates_per_episode=100"),
+    ("belief", "belief", "learned", "partial", "rl.replay_timeouts=true"),
+    ("belief_ratio", "belief", "learned", "partial", "rl.replay_timeouts=true"),
+    ("belief", "belief", "static", "partial", "rl.value_states=\"afterstate\""),
+    ("belief_ratio", "belief", "static", "partial", "rl.value_states=\"afterstate\""),
+]
+
+
+# the per-seed figure of each column after the seeds, and its decimals
+ROUTE_FIGURES = [
+    (lambda m: m["nav_time_mean"], 2),
+    (lambda m: m["path_length_success_mean"], 2),
+    (lambda m: m["path_length_success_mean"] / m["nav_time_mean"], 3),  # the speed
+    (lambda m: m["danger_frequency"], 3),
+    (lambda m: m["min_separation_mean"], 3),
+]
+
+
+def route_rows() -> list[list[str]]:
+    """Per ROUTE_ROWS row, the means over its finished seeds of each seed's test evaluation:
+    navigation time and path length over successes, their ratio (the speed), the fraction of
+    steps within the discomfort distance, and the mean over episodes of the closest approach."""
+    rows = []
+    for sweep, policy, predictor, observability, overrides in ROUTE_ROWS:
+        summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
+        (r,) = (r for r in finished_rows("test", summary)
+                if (r["policy"], r["predictor"], r["observability"], r["overrides"])
+                == (policy, predictor, observability, overrides))
+        seeds = [_metrics(ROOT / "results" / f"sweep-{sweep}" / "trials" / s["trial"]
+                          / "eval-test" / "metrics.json") for s in r["per_seed"]]
+        rows.append([r["method"], PREDICTOR_LABEL[predictor], sweep, overrides or "-",
+                     _updates_per_episode(r, sweep), f"{len(seeds)}/{r['seeds_planned']}",
+                     *(f"{sum(map(f, seeds)) / len(seeds):.{digits}f}"
+                       for f, digits in ROUTE_FIGURES)])
+    return rows
+
+
+def test_route_table_has_the_evaluations_figures(available):
+    assert_table_is(ROUTE_HEADING, route_rows())
+
+
 MEMORY_HEADING = "### What the memory is worth at test time (`evaluate --no-memory`)"
 MEMORY = ROOT / "results" / "memory-ablation"
 
@@ -438,6 +486,7 @@ GENERATED = [
     (MOTION_ERROR_HEADING, motion_error_rows, {0}),
     (ABLATION_HEADING, ablation_rows, {2}),
     (RATIO_HEADING, ratio_table_rows, set()),
+    (ROUTE_HEADING, route_rows, {3}),
 ]
 
 
