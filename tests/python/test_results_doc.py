@@ -129,9 +129,14 @@ RATIO_HEADING = "## The replay ratio: Table 1's fastest methods at 100 updates p
 RATIO_SETS = ["h10", "square"]  # after the test set's columns: the sets both sweeps evaluate
 
 
+def sweep_trial(sweep: str, trial: str) -> Path:
+    """A trial's exported dir in results/sweep-<sweep>/."""
+    return ROOT / "results" / f"sweep-{sweep}" / "trials" / trial
+
+
 def _updates_per_episode(row: dict, sweep: str) -> str:
     """The replay ratio a row trained at, as its first trial's saved config says."""
-    config = ROOT / "results" / f"sweep-{sweep}" / "trials" / row["per_seed"][0]["trial"] / "config.toml"
+    config = sweep_trial(sweep, row["per_seed"][0]["trial"]) / "config.toml"
     return str(tomllib.loads(config.read_text())["rl"]["updates_per_episode"])
 
 
@@ -195,8 +200,8 @@ def route_rows() -> list[list[str]]:
         (r,) = (r for r in finished_rows("test", summary)
                 if (r["policy"], r["predictor"], r["observability"], r["overrides"])
                 == (policy, predictor, observability, overrides))
-        seeds = [_metrics(ROOT / "results" / f"sweep-{sweep}" / "trials" / s["trial"]
-                          / "eval-test" / "metrics.json") for s in r["per_seed"]]
+        seeds = [_metrics(sweep_trial(sweep, s["trial"]) / "eval-test" / "metrics.json")
+                 for s in r["per_seed"]]
         rows.append([r["method"], PREDICTOR_LABEL[predictor], sweep, overrides or "-",
                      _updates_per_episode(r, sweep), f"{len(seeds)}/{r['seeds_planned']}",
                      *(f"{sum(map(f, seeds)) / len(seeds):.{digits}f}"
