@@ -399,16 +399,17 @@ def test_ratio_sweep_runs_crowdnav_s_replay_ratio_on_the_goal_rows():
     from prl_rs.sweep.spec import load
 
     sweep = load("belief_ratio")
-    # two rows x 3 seeds, every trial at 100 gradient steps per RL episode
-    assert len(sweep.trials) == 6
+    # three rows x 3 seeds, every trial at 100 gradient steps per RL episode
+    assert len(sweep.trials) == 9
     assert all(t.policy == "belief" and t.overrides["rl.updates_per_episode"] == 100
                for t in sweep.trials)
     rows = {(t.predictor, tuple(sorted((k, v) for k, v in t.overrides.items()
                                        if k != "rl.updates_per_episode")))
             for t in sweep.trials}
     assert rows == {("learned", (("rl.replay_timeouts", True),)),
-                    ("static", (("rl.value_states", "afterstate"),))}
-    assert sorted(t.seed for t in sweep.trials) == [0, 0, 1, 1, 2, 2]
+                    ("static", (("rl.value_states", "afterstate"),)),
+                    ("constant_velocity", (("rl.replay_timeouts", True),))}
+    assert sorted(t.seed for t in sweep.trials) == [0, 0, 0, 1, 1, 1, 2, 2, 2]
 
 
 def test_beside_sweep_runs_belief_beside_on_every_row():
