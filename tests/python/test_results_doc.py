@@ -8,8 +8,10 @@ left stale when a sweep gains trials.
 
 from __future__ import annotations
 
+import csv
 import json
 import math
+import statistics
 import tomllib
 from pathlib import Path
 
@@ -190,16 +192,23 @@ ROUTE_FIGURES = [
 ]
 
 
+def _summary_row(sweep: str, policy: str, predictor: str, observability: str,
+                 overrides: str) -> dict:
+    """The test-set summary row of one ROUTE_ROWS entry."""
+    summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
+    (r,) = (r for r in finished_rows("test", summary)
+            if (r["policy"], r["predictor"], r["observability"], r["overrides"])
+            == (policy, predictor, observability, overrides))
+    return r
+
+
 def route_rows() -> list[list[str]]:
     """Per ROUTE_ROWS row, the means over its finished seeds of each seed's test evaluation:
     navigation time and path length over successes, their ratio (the speed), the fraction of
     steps within the discomfort distance, and the mean over episodes of the closest approach."""
     rows = []
     for sweep, policy, predictor, observability, overrides in ROUTE_ROWS:
-        summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
-        (r,) = (r for r in finished_rows("test", summary)
-                if (r["policy"], r["predictor"], r["observability"], r["overrides"])
-                == (policy, predictor, observability, overrides))
+        r = _summary_row(sweep, policy, predictor, observability, overrides)
         seeds = [_metrics(sweep_trial(sweep, s["trial"]) / "eval-test" / "metrics.json")
                  for s in r["per_seed"]]
         rows.append([r["method"], PREDICTOR_LABEL[predictor], sweep, overrides or "-",
@@ -211,6 +220,44 @@ def route_rows() -> list[list[str]]:
 
 def test_route_table_has_the_evaluations_figures(available):
     assert_table_is(ROUTE_HEADING, route_rows())
+
+
+SHARED_HEADING = "### Navigation time on the cases every ratio-100 row finishes (test set)"
+# the route table's rows at CrowdNav's replay ratio
+SHARED_ROWS = [row for row in ROUTE_ROWS if row[0] in ("table1_ratio", "belief_ratio")]
+SUCCESS = 1  # an episode's event in episodes.csv
+
+
+def _episodes(trial: Path) -> dict[int, tuple[int, float]]:
+    """A trial's test evaluation, case by case: test seed -> (event, navigation time)."""
+    with (trial / "eval-test" / "episodes.csv").open() as f:
+        return {int(e["seed"]): (int(e["event"]), float(e["time"])) for e in csv.DictReader(f)}
+
+
+def shared_success_rows() -> list[list[str]]:
+    """Per SHARED_ROWS row: its time over its own successes, then over the test cases that every
+    finished seed of every row succeeds on (so no row's time leaves out cases it failed that the
+    others count), as mean ± std over seeds and per seed."""
+    rows = [_summary_row(*row) for row in SHARED_ROWS]
+    trials = [[_episodes(sweep_trial(row[0], s["trial"])) for s in r["per_seed"]]
+              for row, r in zip(SHARED_ROWS, rows, strict=True)]
+    shared = set.intersection(*({c for c, (event, _) in t.items() if event == SUCCESS}
+                                for seeds in trials for t in seeds))
+    cells = []
+    for (sweep, _, predictor, _, overrides), r, seeds in zip(SHARED_ROWS, rows, trials,
+                                                             strict=True):
+        times = [statistics.mean(t[c][1] for c in shared) for t in seeds]
+        spread = statistics.stdev(times) if len(times) > 1 else 0.0
+        n = len(times)
+        cells.append([r["method"], PREDICTOR_LABEL[predictor], sweep, overrides or "-",
+                      f"{n}/{r['seeds_planned']}", _pm(r["mean"]["nav_time_mean"], n, 2),
+                      str(len(shared)), _pm({"mean": statistics.mean(times), "std": spread}, n, 2),
+                      ", ".join(f"{t:.2f}" for t in times)])
+    return cells
+
+
+def test_shared_success_table_has_the_episodes_figures(available):
+    assert_table_is(SHARED_HEADING, shared_success_rows())
 
 
 MEMORY_HEADING = "### What the memory is worth at test time (`evaluate --no-memory`)"
@@ -492,6 +539,7 @@ GENERATED = [
     (ABLATION_HEADING, ablation_rows, {2}),
     (RATIO_HEADING, ratio_table_rows, set()),
     (ROUTE_HEADING, route_rows, {3}),
+    (SHARED_HEADING, shared_success_rows, {3}),
 ]
 
 
