@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from prl_rs.evaluate.metrics import SUCCESS  # an episode's event in episodes.csv
 from prl_rs.sweep.summary import _ci, _pm
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -225,7 +226,6 @@ def test_route_table_has_the_evaluations_figures(available):
 SHARED_HEADING = "### Navigation time on the cases every ratio-100 row finishes (test set)"
 # the route table's rows at CrowdNav's replay ratio
 SHARED_ROWS = [row for row in ROUTE_ROWS if row[0] in ("table1_ratio", "belief_ratio")]
-SUCCESS = 1  # an episode's event in episodes.csv
 
 
 def _episodes(trial: Path) -> dict[int, tuple[int, float]]:
