@@ -71,11 +71,21 @@ def success_cell(r: dict) -> str:
     return f"{r['mean']['success_rate']['mean']:.3f} ({r['mean']['collision_rate']['mean']:.3f})"
 
 
+def sweep_summary(sweep: str) -> Path:
+    """An exported sweep's summary.json."""
+    return ROOT / "results" / f"sweep-{sweep}" / "summary.json"
+
+
+def sweep_trial(sweep: str, trial: str) -> Path:
+    """A trial's exported dir in results/sweep-<sweep>/."""
+    return ROOT / "results" / f"sweep-{sweep}" / "trials" / trial
+
+
 def trial_dir(name: str) -> Path:
     """The exported sweep trial an ablation's dir name ``ID`` or ``SWEEP--ID`` names."""
     if "--" in name:
         sweep, tid = name.split("--", 1)
-        d = ROOT / "results" / f"sweep-{sweep}" / "trials" / tid
+        d = sweep_trial(sweep, tid)
         assert sweep in PREFIXED_SWEEPS and d.is_dir(), name
         return d
     (d,) = (p for p in (ROOT / "results").glob(f"sweep-*/trials/{name}")
@@ -87,7 +97,7 @@ def belief_table_rows() -> list[list[str]]:
     """The cells RESULTS.md's Belief-RL table must hold, from the summaries of BELIEF_SWEEPS."""
     rows = []
     for sweep in BELIEF_SWEEPS:
-        summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
+        summary = sweep_summary(sweep)
         test = finished_rows("test", summary)
         others = {name: finished_rows(name, summary) for name in BELIEF_OTHER_SETS}
         for i, r in enumerate(test):
@@ -130,11 +140,6 @@ def test_generalisation_table_has_the_sweep_s_figures_row_by_row(available):
 
 RATIO_HEADING = "## The replay ratio: Table 1's fastest methods at 100 updates per episode"
 RATIO_SETS = ["h10", "square"]  # after the test set's columns: the sets both sweeps evaluate
-
-
-def sweep_trial(sweep: str, trial: str) -> Path:
-    """A trial's exported dir in results/sweep-<sweep>/."""
-    return ROOT / "results" / f"sweep-{sweep}" / "trials" / trial
 
 
 def _updates_per_episode(row: dict, sweep: str) -> str:
@@ -196,8 +201,7 @@ ROUTE_FIGURES = [
 def _summary_row(sweep: str, policy: str, predictor: str, observability: str,
                  overrides: str) -> dict:
     """The test-set summary row of one ROUTE_ROWS entry."""
-    summary = ROOT / "results" / f"sweep-{sweep}" / "summary.json"
-    (r,) = (r for r in finished_rows("test", summary)
+    (r,) = (r for r in finished_rows("test", sweep_summary(sweep))
             if (r["policy"], r["predictor"], r["observability"], r["overrides"])
             == (policy, predictor, observability, overrides))
     return r
@@ -435,7 +439,7 @@ SARL_REFERENCE = (0.998, 0.002, 11.06)
 def _three_seed_rows(set_name: str) -> list[tuple[str, dict]]:
     """(sweep, row) for every Belief-RL row with all three seeds finished on an eval set."""
     return [(sweep, r) for sweep in BELIEF_SWEEPS
-            for r in finished_rows(set_name, ROOT / "results" / f"sweep-{sweep}" / "summary.json")
+            for r in finished_rows(set_name, sweep_summary(sweep))
             if r["seeds_done"] >= 3]
 
 
