@@ -175,7 +175,7 @@ def test_ratio_table_has_both_sweeps_figures(available):
 
 ROUTE_HEADING = "### Where the time goes: route length, speed and comfort (test set)"
 # (sweep, policy, predictor, observability, overrides) of each row, in the table's order: goal 2's
-# rivals at both replay ratios, then Belief-RL's goal rows at both
+# rivals at both replay ratios, then Belief-RL's goal rows and its const. vel. row at both
 ROUTE_ROWS = [
     ("table1", "prl", "constant_velocity", "partial", ""),
     ("table1_ratio", "prl", "constant_velocity", "partial", "rl.updates_per_episode=100"),
@@ -183,6 +183,8 @@ ROUTE_ROWS = [
     ("table1_ratio", "sarl", "constant_velocity", "partial", "rl.updates_per_episode=100"),
     ("belief", "belief", "learned", "partial", "rl.replay_timeouts=true"),
     ("belief_ratio", "belief", "learned", "partial", "rl.replay_timeouts=true"),
+    ("belief", "belief", "constant_velocity", "partial", "rl.replay_timeouts=true"),
+    ("belief_ratio", "belief", "constant_velocity", "partial", "rl.replay_timeouts=true"),
     ("belief", "belief", "static", "partial", "rl.value_states=\"afterstate\""),
     ("belief_ratio", "belief", "static", "partial", "rl.value_states=\"afterstate\""),
 ]
