@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from prl_rs.evaluate.metrics import SUCCESS  # an episode's event in episodes.csv
+# SUCCESS: an episode's event in episodes.csv
+from prl_rs.evaluate.metrics import SUCCESS, aggregate_runs
 from prl_rs.sweep.summary import _ci, _pm
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -253,11 +254,11 @@ def shared_success_rows() -> list[list[str]]:
     for (sweep, _, predictor, _, overrides), r, seeds in zip(SHARED_ROWS, rows, trials,
                                                              strict=True):
         times = [statistics.mean(t[c][1] for c in shared) for t in seeds]
-        spread = statistics.stdev(times) if len(times) > 1 else 0.0
+        over_seeds = aggregate_runs({"nav_time_mean": t} for t in times)["nav_time_mean"]
         n = len(times)
         cells.append([r["method"], PREDICTOR_LABEL[predictor], sweep, overrides or "-",
                       f"{n}/{r['seeds_planned']}", _pm(r["mean"]["nav_time_mean"], n, 2),
-                      str(len(shared)), _pm({"mean": statistics.mean(times), "std": spread}, n, 2),
+                      str(len(shared)), _pm(over_seeds, n, 2),
                       ", ".join(f"{t:.2f}" for t in times)])
     return cells
 
