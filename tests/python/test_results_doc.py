@@ -463,24 +463,33 @@ def _means(r: dict) -> tuple[float, float, float]:
 
 
 def _shortfalls(r: dict, success: float, collision: float, time: float) -> list[str]:
-    """Each limit the row's three-seed means miss, said with both numbers."""
+    """Each limit the row's three-seed means miss, said with both numbers. Rates are means
+    of counts over 500 cases, so they are compared at 6 decimals: (0.996 + 0.998 + 1.0) / 3
+    is 1497 / 1500 = 0.998, not the float sum's 0.99799999..."""
     s, c, t = _means(r)
+    s, c = round(s, 6), round(c, 6)
     return ([f"success {s:.3f} < {success}"] * (s < success)
             + [f"collision {c:.3f} > {collision}"] * (c > collision)
             + [f"time {t:.2f} s > {time} s"] * (t > time))
 
 
+def _pick_goal_row(rows: list[tuple[str, dict]], misses) -> tuple[str, dict]:
+    """A row that meets every limit if there is one (a goal asks whether any row does), else
+    the best by success, then time."""
+    return max(rows, key=lambda wr: (not misses(wr[1]), _means(wr[1])[0], -_means(wr[1])[2]))
+
+
 def _goal_row(goal: str, asked: str, sweep: str, r: dict, figures: str, per_seed: str,
-              shortfalls: list[str]) -> list[str]:
-    met = "yes" if not shortfalls else "no: " + "; ".join(shortfalls)
+              shortfalls: list[str], margin: str = "") -> list[str]:
+    met = ("yes" + (f", {margin}" if margin else "")) if not shortfalls else "no: " + "; ".join(shortfalls)
     return [goal, asked, sweep, PREDICTOR_LABEL[r["predictor"]], r["overrides"] or "-",
             figures, per_seed, met]
 
 
 def goal_rows() -> list[list[str]]:
-    """Each of the issue's three goals against its best Belief-RL row with three seeds: the
-    static rows by test success, every row by test success (then time), every row by success
-    with 10 humans; and whether the three-seed means meet the goal."""
+    """Each of the issue's three goals against its best Belief-RL row with three seeds (goal 1
+    among the static rows, goal 3 on the 10-human set): a row that meets the goal if any does,
+    else the best by success (then time); and whether the three-seed means meet it."""
     test = _three_seed_rows("test")
     rates = lambda r: " / ".join(_pm(r["mean"][k], 3, d) for k, d in  # noqa: E731
                                  (("success_rate", 3), ("collision_rate", 3), ("nav_time_mean", 2))) + " s"
@@ -489,27 +498,35 @@ def goal_rows() -> list[list[str]]:
     rows = []
     static = [(w, r) for w, r in test if r["predictor"] == "static"]
     if static:
-        sweep, r = max(static, key=lambda wr: _means(wr[1])[0])
+        sweep, r = _pick_goal_row(static, lambda r: _shortfalls(r, 0.99, 0.01, 10.8))
         rows.append(_goal_row("1. static lookahead, motion from memory",
                               ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
                               _shortfalls(r, 0.99, 0.01, 10.8)))
     fastest, fastest_time = _fastest_table1_row()
     if test:
-        sweep, r = max(test, key=lambda wr: (_means(wr[1])[0], -_means(wr[1])[2]))
         s, c, t = SARL_REFERENCE
         # "a shorter navigation time than every other method": the fastest Table 1 row
         # binds whenever it is faster than the reference seed
-        miss = _shortfalls(r, s, c, math.inf)
         limit, by = min((t, "SARL const. vel., one seed"), (fastest_time, fastest))
-        if _means(r)[2] >= limit:
-            miss.append(f"time {_means(r)[2]:.2f} s >= {limit:.2f} s ({by})")
+
+        def goal2_misses(r: dict) -> list[str]:
+            miss = _shortfalls(r, s, c, math.inf)
+            if _means(r)[2] >= limit:
+                miss.append(f"time {_means(r)[2]:.2f} s >= {limit:.2f} s ({by})")
+            return miss
+
+        sweep, r = _pick_goal_row(test, goal2_misses)
+        miss = goal2_misses(r)
+        # the time bar is met by a margin that the seeds' spread may swamp: say both
+        margin = (f"{limit - _means(r)[2]:.2f} s under {limit:.2f} s on the mean time "
+                  f"(seed std {r['mean']['nav_time_mean']['std']:.2f} s)")
         rows.append(_goal_row("2. best honest predictor",
                               f">= {s} / <= {c} / <= {t} s (SARL const. vel., one seed) and "
                               f"faster than every Table 1 row (fastest: {fastest}, "
-                              f"{fastest_time:.2f} s)", sweep, r, rates(r), seeds(r), miss))
+                              f"{fastest_time:.2f} s)", sweep, r, rates(r), seeds(r), miss, margin))
     h10 = _three_seed_rows("h10")
     if h10:
-        sweep, r = max(h10, key=lambda wr: _means(wr[1])[0])
+        sweep, r = _pick_goal_row(h10, lambda r: ["short"] * (_means(r)[0] < 0.95))
         success = _means(r)[0]
         rows.append(_goal_row("3. 10 humans, trained on 5", ">= 0.95 success", sweep, r,
                               f"{success:.3f} success",
@@ -528,6 +545,20 @@ def test_goal_rows_judge_a_row_by_its_three_seed_means():
     assert _shortfalls(row, 0.99, 0.01, 10.8) == ["time 10.90 s > 10.8 s"]
     assert _shortfalls(row, 0.998, 0.002, 11.06) == ["success 0.995 < 0.998"]
     assert _shortfalls(row, 0.99, 0.002, 11.0) == []
+    at_bar = {"mean": {"success_rate": {"mean": (0.996 + 0.998 + 1.0) / 3},
+                       "collision_rate": {"mean": 0.0},
+                       "nav_time_mean": {"mean": 10.0}}}
+    assert _shortfalls(at_bar, 0.998, 0.002, 11.06) == []
+
+
+def test_a_goal_takes_a_row_that_meets_it_over_a_more_successful_one():
+    def row(success, time):
+        return {"mean": {"success_rate": {"mean": success}, "collision_rate": {"mean": 0.0},
+                         "nav_time_mean": {"mean": time}}}
+    rows = [("a", row(1.0, 10.8)), ("b", row(0.998, 10.6)), ("c", row(0.998, 10.5))]
+    by_time = lambda r: ["slow"] * (_means(r)[2] >= 10.7)  # noqa: E731
+    assert _pick_goal_row(rows, by_time)[0] == "c"
+    assert _pick_goal_row(rows, lambda r: ["missed"])[0] == "a"
 
 
 def _markdown(cells: list[str], code: set[int]) -> str:
