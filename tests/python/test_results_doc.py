@@ -526,8 +526,8 @@ def goal_rows() -> list[list[str]]:
                               f"{fastest_time:.2f} s)", sweep, r, rates(r), seeds(r), miss, margin))
     h10 = _three_seed_rows("h10")
     if h10:
-        sweep, r = _pick_goal_row(h10, lambda r: ["short"] * (_means(r)[0] < 0.95))
-        success = _means(r)[0]
+        sweep, r = _pick_goal_row(h10, lambda r: ["short"] * (round(_means(r)[0], 6) < 0.95))
+        success = round(_means(r)[0], 6)
         rows.append(_goal_row("3. 10 humans, trained on 5", ">= 0.95 success", sweep, r,
                               f"{success:.3f} success",
                               ", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]),
