@@ -458,16 +458,17 @@ def _fastest_table1_row() -> tuple[str, float]:
 
 
 def _means(r: dict) -> tuple[float, float, float]:
+    """Success, collision and time means. Rates are means of counts over 500 cases, so they
+    are rounded to 6 decimals: (0.996 + 0.998 + 1.0) / 3 is 1497 / 1500 = 0.998, not the
+    float sum's 0.99799999..."""
     m = r["mean"]
-    return (m["success_rate"]["mean"], m["collision_rate"]["mean"], m["nav_time_mean"]["mean"])
+    return (round(m["success_rate"]["mean"], 6), round(m["collision_rate"]["mean"], 6),
+            m["nav_time_mean"]["mean"])
 
 
 def _shortfalls(r: dict, success: float, collision: float, time: float) -> list[str]:
-    """Each limit the row's three-seed means miss, said with both numbers. Rates are means
-    of counts over 500 cases, so they are compared at 6 decimals: (0.996 + 0.998 + 1.0) / 3
-    is 1497 / 1500 = 0.998, not the float sum's 0.99799999..."""
+    """Each limit the row's three-seed means miss, said with both numbers."""
     s, c, t = _means(r)
-    s, c = round(s, 6), round(c, 6)
     return ([f"success {s:.3f} < {success}"] * (s < success)
             + [f"collision {c:.3f} > {collision}"] * (c > collision)
             + [f"time {t:.2f} s > {time} s"] * (t > time))
@@ -498,10 +499,11 @@ def goal_rows() -> list[list[str]]:
     rows = []
     static = [(w, r) for w, r in test if r["predictor"] == "static"]
     if static:
-        sweep, r = _pick_goal_row(static, lambda r: _shortfalls(r, 0.99, 0.01, 10.8))
+        goal1_misses = lambda r: _shortfalls(r, 0.99, 0.01, 10.8)  # noqa: E731
+        sweep, r = _pick_goal_row(static, goal1_misses)
         rows.append(_goal_row("1. static lookahead, motion from memory",
                               ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
-                              _shortfalls(r, 0.99, 0.01, 10.8)))
+                              goal1_misses(r)))
     fastest, fastest_time = _fastest_table1_row()
     if test:
         s, c, t = SARL_REFERENCE
@@ -526,12 +528,12 @@ def goal_rows() -> list[list[str]]:
                               f"{fastest_time:.2f} s)", sweep, r, rates(r), seeds(r), miss, margin))
     h10 = _three_seed_rows("h10")
     if h10:
-        sweep, r = _pick_goal_row(h10, lambda r: ["short"] * (round(_means(r)[0], 6) < 0.95))
-        success = round(_means(r)[0], 6)
+        goal3_misses = lambda r: [f"success {_means(r)[0]:.3f} < 0.95"] * (_means(r)[0] < 0.95)  # noqa: E731
+        sweep, r = _pick_goal_row(h10, goal3_misses)
         rows.append(_goal_row("3. 10 humans, trained on 5", ">= 0.95 success", sweep, r,
-                              f"{success:.3f} success",
+                              f"{_means(r)[0]:.3f} success",
                               ", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]),
-                              [f"success {success:.3f} < 0.95"] * (success < 0.95)))
+                              goal3_misses(r)))
     return rows
 
 
