@@ -637,6 +637,10 @@ def test_ship_copies_a_run_with_its_figures_and_a_label_from_its_config(tiny_run
     assert info["test"]["success_rate"] == metrics["success_rate"]
     assert info["test"]["num_cases"] == 500 and info["source"] == tiny_run.name
     assert info["identity"]["label"] == "P-RL (const. vel.)"
+    assert info["sweep"] is None  # not a sweep trial
+    trial = tmp_path / "sweep-x" / "trials" / "prl-seed0"
+    shutil.copytree(tiny_run, trial)
+    assert shipped_metrics(ship(trial, "t", metrics=ev, root=tmp_path / "models"))["sweep"] == "sweep-x"
 
 
 @needs_env
@@ -657,3 +661,43 @@ def test_shipped_models_list_and_evaluate(tmp_path, capsys):
     assert data["predictor"] == info["identity"]["predictor"] and data["train_seed"] == 0
     assert main(["--model", "no-such-model"]) == 2
     assert "no such shipped model" in capsys.readouterr().out
+
+
+def _shipped_names():
+    from prl_rs.evaluate.models import list_models
+
+    return sorted(list_models())
+
+
+@needs_env
+@pytest.mark.parametrize("name", _shipped_names())
+def test_a_shipped_model_replays_its_sweep_trials_test_episodes(name, repo_root, tmp_path):
+    """A shipped model is the sweep trial it names: its config and shipped figures are
+    that trial's committed ones, and with today's code its first test cases end exactly
+    as the trial's committed evaluation recorded them (every episodes.csv field; the
+    discounted return, a float sum whose order numpy picks by batch size, to 1e-12)."""
+    from prl_rs.evaluate.models import list_models, shipped_metrics
+
+    path = list_models()[name]
+    info = shipped_metrics(path)
+    trial = repo_root / "results" / info["sweep"] / "trials" / info["source"]
+    committed = json.loads((trial / "eval-test" / "metrics.json").read_text())
+    figures = committed["runs"][0]["metrics"]
+    for key in ("success_rate", "collision_rate", "timeout_rate", "nav_time_mean", "num_cases"):
+        assert info["test"][key] == figures[key], key
+    assert (path / "config.toml").read_bytes() == (trial / "config.toml").read_bytes()
+    if (trial / "model.pt").is_file():  # the Table 1 export left the shipped ones out
+        assert (path / "model.pt").read_bytes() == (trial / "model.pt").read_bytes()
+    out = tmp_path / "m"
+    assert main(["--model", name, "--cases", "4", "--threads", "1", "--out", str(out)]) == 0
+    with open(trial / "eval-test" / "episodes.csv") as f:
+        recorded = {r["seed"]: r for r in csv.DictReader(f)}
+    with open(out / "episodes.csv") as f:
+        replayed = list(csv.DictReader(f))
+    assert len(replayed) == 4
+    for row in replayed:
+        want = recorded[row["seed"]]
+        assert math.isclose(float(row.pop("discounted_return")),
+                            float(want.pop("discounted_return")), rel_tol=1e-12), row["seed"]
+        assert {k: v for k, v in row.items() if k != "run"} == \
+            {k: v for k, v in want.items() if k != "run"}, row["seed"]

@@ -539,9 +539,9 @@ def cmd_list_models(console: Console) -> int:
         console.print("no shipped models are installed")
         return 0
     table = Table(title="shipped models (python -m prl_rs.evaluate --model NAME)")
-    for col in ("name", "method", "training seed", "success", "collision", "nav time (s)",
+    for col in ("name", "method", "updates/ep", "seed", "success", "collision", "time (s)",
                 "commit"):
-        table.add_column(col)
+        table.add_column(col, no_wrap=col == "name")  # the name is what --model takes
     for name, path in shipped.items():
         info = models.shipped_metrics(path)
         ident, test = info.get("identity", {}), info.get("test", {})
@@ -549,9 +549,10 @@ def cmd_list_models(console: Console) -> int:
         def num(key, test=test):
             return "-" if test.get(key) is None else f"{test[key]:.3f}"
 
-        table.add_row(name, str(ident.get("label", "?")), str(ident.get("train_seed", "?")),
+        table.add_row(name, str(ident.get("label", "?")), str(models.updates_per_episode(path) or "-"),
+                      str(ident.get("train_seed", "?")),
                       num("success_rate"), num("collision_rate"), num("nav_time_mean"),
-                      str(ident.get("git_commit", "?"))[:12])
+                      str(ident.get("git_commit", "?"))[:7])
     console.print(table)
     return 0
 

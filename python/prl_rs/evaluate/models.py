@@ -4,9 +4,10 @@ Each model is a run directory inside the package (``prl_rs/models/<name>/``)
 cut to what evaluation needs: ``model.pt``, ``config.toml`` (the run's
 resolved config), ``run_info.json`` (the commit that trained it) and
 ``shipped_metrics.json`` (its 500-case test figures when it was shipped,
-written by ``ship``). Models are seed 0 of their sweep row (the Table 1
-sweep's, and Belief-RL's best row of the ``belief`` sweep: docs/RESULTS.md),
-not a picked best seed.
+written by ``ship``, with the sweep and trial it came from). Models are seed 0
+of their sweep row (the Table 1 sweep's, Belief-RL's best row of the ``belief``
+sweep, and the rows at CrowdNav's replay ratio: docs/evaluation.md), not a
+picked best seed.
 """
 
 from __future__ import annotations
@@ -45,6 +46,12 @@ def model_dir(name: str) -> Path:
     return models[name]
 
 
+def updates_per_episode(path: Path) -> int | None:
+    """The replay ratio a shipped model was trained at (labels do not name it)."""
+    cfg = tomllib.loads((Path(path) / "config.toml").read_text())
+    return cfg.get("rl", {}).get("updates_per_episode")
+
+
 def shipped_metrics(path: Path) -> dict[str, Any]:
     f = Path(path) / METRICS_FILE
     return json.loads(f.read_text()) if f.is_file() else {}
@@ -75,6 +82,10 @@ def ship(run_dir: Path, name: str, metrics: Path | None = None, root: Path | Non
     # existed would ship a label that hides the variant.
     run_cfg = tomllib.loads((run_dir / "config.toml").read_text())
     identity["label"] = ident.label(ident.run_identity(run_dir, run_cfg, result.get("policy")))
-    (out / METRICS_FILE).write_text(json.dumps({"identity": identity, "test": summary,
-                                                "source": run_dir.name}, indent=2) + "\n")
+    # A sweep trial's id repeats across sweeps (belief and belief_ratio share one), so the
+    # sweep dir is recorded too: tests replay the model against that trial's evaluation.
+    in_sweep = run_dir.parent.name == "trials"
+    (out / METRICS_FILE).write_text(json.dumps({
+        "identity": identity, "test": summary, "source": run_dir.name,
+        "sweep": run_dir.parent.parent.name if in_sweep else None}, indent=2) + "\n")
     return out
