@@ -353,8 +353,12 @@ def motion_error_rows() -> list[list[str]]:
     mean step error."""
     rows = []
     for f in sorted(LOOKAHEAD.glob("*-motion-error/motion_error.json")):
+        # Named by its dir, ID or SWEEP--ID: a trial id repeats across sweeps (the
+        # motion head's ratio-10 and ratio-100 rows share one).
+        name = f.parent.name.removesuffix("-motion-error")
         for run, r in json.loads(f.read_text()).items():
-            rows.append([Path(run).name, r["lookahead"], str(r["entries"]),
+            assert Path(run).name == trial_dir(name).name, (f, run)
+            rows.append([name, r["lookahead"], str(r["entries"]),
                          *(f"{r[k]['mse']:.4f} / {r[k]['step_error_m']:.4f} m"
                            for k in ("motion_head", "constant_velocity", "static",
                                      "feature_difference"))])
