@@ -493,19 +493,28 @@ def _goal_row(goal: str, asked: str, sweep: str, r: dict, figures: str, per_seed
 
 def goal_rows() -> list[list[str]]:
     """Each of the issue's three goals against its best Belief-RL row with three seeds (goal 1
-    among the static rows, goal 3 on the 10-human set): a row that meets the goal if any does,
-    else the best by success (then time); and whether the three-seed means meet it."""
+    among the static rows, and its limits again among the motion-head lookahead's rows; goal 3
+    on the 10-human set): a row that meets the goal if any does, else the best by success
+    (then time); and whether the three-seed means meet it."""
     test = _three_seed_rows("test")
     rates = lambda r: " / ".join(_pm(r["mean"][k], 3, d) for k, d in  # noqa: E731
                                  (("success_rate", 3), ("collision_rate", 3), ("nav_time_mean", 2))) + " s"
     seeds = lambda r: (", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]) + " success; "  # noqa: E731
                        + ", ".join(f"{p['nav_time_mean']:.2f}" for p in r["per_seed"]) + " s")
     rows = []
+    goal1_misses = lambda r: _shortfalls(r, 0.99, 0.01, 10.8)  # noqa: E731
     static = [(w, r) for w, r in test if r["predictor"] == "static"]
     if static:
-        goal1_misses = lambda r: _shortfalls(r, 0.99, 0.01, 10.8)  # noqa: E731
         sweep, r = _pick_goal_row(static, goal1_misses)
         rows.append(_goal_row("1. static lookahead, motion from memory",
+                              ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
+                              goal1_misses(r)))
+    # Goal 1's limits on the one lookahead whose motion the network's memory supplies: not
+    # the goal as written (it names the static predictor), shown beside it for the steerer.
+    motion = [(w, r) for w, r in test if r["predictor"] == "motion"]
+    if motion:
+        sweep, r = _pick_goal_row(motion, goal1_misses)
+        rows.append(_goal_row("1b. goal 1's limits, motion head as the lookahead (not as written)",
                               ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
                               goal1_misses(r)))
     fastest, fastest_time = _fastest_table1_row()
