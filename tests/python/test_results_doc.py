@@ -345,6 +345,35 @@ def lookahead_table_rows() -> list[list[str]]:
     return rows
 
 
+STATIC_MEMORY_HEADING = ("#### Where the motion comes from under a static lookahead "
+                         "(`evaluate --predictor static --no-memory`)")
+STATIC_MEMORY = ROOT / "results" / "static-memory-ablation"
+
+
+def static_memory_rows() -> list[list[str]]:
+    """Per model run with the static lookahead at test time both with and without its
+    memory: its own figures, both static ones, and what the memory adds under static."""
+    rows = []
+    for d in sorted(p for p in STATIC_MEMORY.iterdir() if (p / "metrics.json").is_file()):
+        name = d.name.removesuffix("-static-no-memory")
+        data = json.loads((d / "metrics.json").read_text())
+        assert data["memory"] is False and data["test_predictor"] == "static", d
+        with_memory = LOOKAHEAD / f"{name}-static" / "metrics.json"
+        ref = json.loads(with_memory.read_text())
+        assert ref.get("memory", True) and ref["test_predictor"] == "static", with_memory
+        assert ref["seeds"] == data["seeds"], d
+        added = (_metrics(with_memory)["success_rate"]
+                 - _metrics(d / "metrics.json")["success_rate"])
+        label = data["label"].split(" [lookahead ")[0]
+        rows.append([name, label, _rates(_own_evaluation(name)), _rates(with_memory),
+                     _rates(d / "metrics.json"), f"{added:+.3f}"])
+    return rows
+
+
+def test_static_memory_table_has_the_evaluations_figures(available):
+    assert_table_is(STATIC_MEMORY_HEADING, static_memory_rows())
+
+
 MOTION_ERROR_HEADING = "#### How well the motion head predicts (`evaluate --motion-error`)"
 
 
@@ -588,6 +617,7 @@ GENERATED = [
     (BELIEF_HEADING, belief_table_rows, {3}),
     (MEMORY_HEADING, memory_table_rows, {0}),
     (LOOKAHEAD_HEADING, lookahead_table_rows, {0, 3}),
+    (STATIC_MEMORY_HEADING, static_memory_rows, {0}),
     (MOTION_ERROR_HEADING, motion_error_rows, {0}),
     (ABLATION_HEADING, ablation_rows, {2}),
     (RATIO_HEADING, ratio_table_rows, set()),
