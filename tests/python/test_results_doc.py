@@ -532,20 +532,16 @@ def goal_rows() -> list[list[str]]:
                        + ", ".join(f"{p['nav_time_mean']:.2f}" for p in r["per_seed"]) + " s")
     rows = []
     goal1_misses = lambda r: _shortfalls(r, 0.99, 0.01, 10.8)  # noqa: E731
-    static = [(w, r) for w, r in test if r["predictor"] == "static"]
-    if static:
-        sweep, r = _pick_goal_row(static, goal1_misses)
-        rows.append(_goal_row("1. static lookahead, motion from memory",
-                              ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
-                              goal1_misses(r)))
-    # Goal 1's limits on the one lookahead whose motion the network's memory supplies: not
-    # the goal as written (it names the static predictor), shown beside it for the steerer.
-    motion = [(w, r) for w, r in test if r["predictor"] == "motion"]
-    if motion:
-        sweep, r = _pick_goal_row(motion, goal1_misses)
-        rows.append(_goal_row("1b. goal 1's limits, motion head as the lookahead (not as written)",
-                              ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r), seeds(r),
-                              goal1_misses(r)))
+    # 1b: goal 1's limits on the one lookahead whose motion the network's memory supplies:
+    # not the goal as written (it names the static predictor), shown beside it for the steerer.
+    for label, predictor in (("1. static lookahead, motion from memory", "static"),
+                             ("1b. goal 1's limits, motion head as the lookahead (not as written)",
+                              "motion")):
+        candidates = [(w, r) for w, r in test if r["predictor"] == predictor]
+        if candidates:
+            sweep, r = _pick_goal_row(candidates, goal1_misses)
+            rows.append(_goal_row(label, ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r),
+                                  seeds(r), goal1_misses(r)))
     fastest, fastest_time = _fastest_table1_row()
     if test:
         s, c, t = SARL_REFERENCE
