@@ -399,8 +399,8 @@ def test_ratio_sweep_runs_crowdnav_s_replay_ratio_on_the_goal_rows():
     from prl_rs.sweep.spec import load
 
     sweep = load("belief_ratio")
-    # four rows x 3 seeds, every trial at 100 gradient steps per RL episode
-    assert len(sweep.trials) == 12
+    # six rows x 3 seeds, every trial at 100 gradient steps per RL episode
+    assert len(sweep.trials) == 18
     assert all(t.policy == "belief" and t.overrides["rl.updates_per_episode"] == 100
                for t in sweep.trials)
     rows = {(t.predictor, tuple(sorted((k, v) for k, v in t.overrides.items()
@@ -410,8 +410,13 @@ def test_ratio_sweep_runs_crowdnav_s_replay_ratio_on_the_goal_rows():
                     ("static", (("rl.value_states", "afterstate"),)),
                     ("constant_velocity", (("rl.replay_timeouts", True),)),
                     ("motion", (("belief.motion_loss", 1.0), ("belief.newest_frame", "beside"),
-                                ("rl.replay_timeouts", True)))}
-    assert sorted(t.seed for t in sweep.trials) == [0] * 4 + [1] * 4 + [2] * 4
+                                ("rl.replay_timeouts", True))),
+                    # goal 1: the static lookahead, the motion head as an auxiliary loss only
+                    ("static", (("belief.motion_loss", 1.0), ("belief.newest_frame", "beside"),
+                                ("rl.replay_timeouts", True), ("rl.value_states", "afterstate"))),
+                    ("static", (("belief.motion_loss", 1.0), ("belief.newest_frame", "beside"),
+                                ("rl.value_states", "afterstate")))}
+    assert sorted(t.seed for t in sweep.trials) == [0] * 6 + [1] * 6 + [2] * 6
 
 
 def test_beside_sweep_runs_belief_beside_on_every_row():
