@@ -399,8 +399,8 @@ def test_ratio_sweep_runs_crowdnav_s_replay_ratio_on_the_goal_rows():
     from prl_rs.sweep.spec import load
 
     sweep = load("belief_ratio")
-    # six rows x 3 seeds, every trial at 100 gradient steps per RL episode
-    assert len(sweep.trials) == 18
+    # seven rows x 3 seeds, every trial at 100 gradient steps per RL episode
+    assert len(sweep.trials) == 21
     assert all(t.policy == "belief" and t.overrides["rl.updates_per_episode"] == 100
                for t in sweep.trials)
     rows = {(t.predictor, tuple(sorted((k, v) for k, v in t.overrides.items()
@@ -415,8 +415,10 @@ def test_ratio_sweep_runs_crowdnav_s_replay_ratio_on_the_goal_rows():
                     ("static", (("belief.motion_loss", 1.0), ("belief.newest_frame", "beside"),
                                 ("rl.replay_timeouts", True), ("rl.value_states", "afterstate"))),
                     ("static", (("belief.motion_loss", 1.0), ("belief.newest_frame", "beside"),
-                                ("rl.value_states", "afterstate")))}
-    assert sorted(t.seed for t in sweep.trials) == [0] * 6 + [1] * 6 + [2] * 6
+                                ("rl.value_states", "afterstate"))),
+                    # goal 1: the afterstate row at CrowdNav's RL length
+                    ("static", (("rl.episodes", 10000), ("rl.value_states", "afterstate")))}
+    assert sorted(t.seed for t in sweep.trials) == [0] * 7 + [1] * 7 + [2] * 7
 
 
 def test_beside_sweep_runs_belief_beside_on_every_row():
