@@ -39,7 +39,7 @@ def read_log(run_dir):
 def test_cli_help_explains_flags():
     out = subprocess.run([sys.executable, "-m", "prl_rs.train", "--help"],
                          capture_output=True, text=True, check=True).stdout
-    for flag in ("--policy", "--config", "--out", "--seed", "--resume", "--set"):
+    for flag in ("--policy", "--config", "--out", "--seed", "--resume", "--extend", "--set"):
         assert flag in out
     assert "rl.episodes" in out
 
@@ -209,6 +209,46 @@ def test_resume_gives_the_uninterrupted_result(tmp_path, value_states):
         Trainer("prl", tiny(*sets), part)
     with pytest.raises(ValueError, match=r"rl\.lr"):
         Trainer("prl", tiny(*sets, "rl.lr=0.5"), part, resume=True)
+
+
+@pytest.mark.parametrize("policy", ["prl", "belief"])
+def test_extend_gives_the_run_trained_to_the_new_length(tmp_path, policy):
+    import json
+
+    sets = ["il.episodes=16", "il.epochs=2", "train.parallel_envs=8",
+            "rl.updates_per_episode=2", "rl.target_update_episodes=8",
+            "validation.every_episodes=16", "validation.episodes=8"]
+    long, short = tmp_path / "long", tmp_path / "short"
+    assert Trainer(policy, tiny(*sets, "rl.episodes=32"), long).run() == "done"
+    assert Trainer(policy, tiny(*sets, "rl.episodes=16"), short).run() == "done"
+    finished = torch.load(short / "model.pt", weights_only=False)["state_dict"]
+    with pytest.raises(ValueError, match="16 there, 32 here; pass --extend"):
+        Trainer(policy, tiny(*sets, "rl.episodes=32"), short, resume=True)
+    assert Trainer(policy, tiny(*sets, "rl.episodes=32"), short, extend=True).run() == "done"
+    a = torch.load(long / "model.pt", weights_only=False)["state_dict"]
+    b = torch.load(short / "model.pt", weights_only=False)["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert read_log(long) == read_log(short)
+    kept = torch.load(short / "model-rl16.pt", weights_only=False)["state_dict"]
+    assert all(torch.equal(finished[k], kept[k]) for k in kept)
+    assert not all(torch.equal(kept[k], b[k]) for k in kept)
+    info = json.loads((short / "run_info.json").read_text())
+    assert info["extensions"] == [{"rl_episodes_from": 16, "rl_episodes_to": 32}]
+    assert "episodes = 32" in (short / "config.toml").read_text()
+    # Only more episodes, only rl.episodes, and only a run that exists.
+    with pytest.raises(ValueError, match="below the run's 32"):
+        Trainer(policy, tiny(*sets, "rl.episodes=16"), short, extend=True)
+    with pytest.raises(ValueError, match=r"rl\.lr"):
+        Trainer(policy, tiny(*sets, "rl.episodes=48", "rl.lr=0.5"), short, extend=True)
+    with pytest.raises(ValueError, match="nothing to extend"):
+        Trainer(policy, tiny(*sets, "rl.episodes=32"), tmp_path / "none", extend=True)
+
+
+def test_extend_after_a_short_last_round_warns(tmp_path):
+    sets = ["il.episodes=8", "il.epochs=1", "train.parallel_envs=8", "rl.updates_per_episode=1"]
+    assert Trainer("prl", tiny(*sets, "rl.episodes=12"), tmp_path).run() == "done"
+    with pytest.warns(UserWarning, match="last round was short"):
+        Trainer("prl", tiny(*sets, "rl.episodes=16"), tmp_path, extend=True)
 
 
 def test_quick_training_beats_untrained(tmp_path):

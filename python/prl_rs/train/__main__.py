@@ -44,6 +44,12 @@ def parser() -> argparse.ArgumentParser:
                    help="continue from the run directory's checkpoint.pt exactly where it "
                    "stopped (the config must match the run's config.toml; without a "
                    "checkpoint the run starts from scratch)")
+    p.add_argument("--extend", action="store_true",
+                   help="as --resume, but rl.episodes may be raised above the run's (e.g. "
+                   "--extend --episodes 10000 on a finished 4000-episode run): RL goes on "
+                   "from the checkpoint, the finished model is kept as model-rl<N>.pt, and "
+                   "the result is the run trained to the new length from the start when N "
+                   "is a multiple of train.parallel_envs")
     p.add_argument("--episodes", type=int, default=None, help="shortcut for --set rl.episodes=N")
     p.add_argument("--il-episodes", type=int, default=None,
                    help="shortcut for --set il.episodes=N")
@@ -71,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg, label = build_config(args.config, sets, args.seed)
         out = args.out or Path("runs") / f"{args.policy}-{label}-seed{cfg['train']['seed']}"
-        trainer = Trainer(args.policy, cfg, out, resume=args.resume)
+        trainer = Trainer(args.policy, cfg, out, resume=args.resume, extend=args.extend)
     except (ValueError, TypeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

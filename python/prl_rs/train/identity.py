@@ -58,8 +58,10 @@ def read_run_info(run_dir: Path) -> dict[str, Any]:
         return {}
 
 
-def record_run_info(run_dir: Path, resumed: bool) -> dict[str, Any]:
-    """Write (or, on resume, extend) run_info.json atomically; returns it."""
+def record_run_info(run_dir: Path, resumed: bool,
+                    extension: dict[str, int] | None = None) -> dict[str, Any]:
+    """Write (or, on resume, extend) run_info.json atomically; returns it. ``extension``
+    (``--extend``: the RL episodes before and after) is appended to its "extensions"."""
     commit = git_commit()
     info = read_run_info(run_dir) if resumed else {}
     commits = list(info.get("commits", []))
@@ -68,8 +70,11 @@ def record_run_info(run_dir: Path, resumed: bool) -> dict[str, Any]:
     environments = list(info.get("environments", []))
     if (here := environment()) not in environments:
         environments.append(here)
+    extensions = list(info.get("extensions", []))
+    if extension is not None:
+        extensions.append(extension)
     info = {"git_commit": info.get("git_commit", commit), "commits": commits,
-            "environments": environments}
+            "environments": environments, **({"extensions": extensions} if extensions else {})}
     tmp = Path(run_dir) / (INFO_FILE + ".tmp")
     tmp.write_text(json.dumps(info, indent=2) + "\n")
     os.replace(tmp, Path(run_dir) / INFO_FILE)

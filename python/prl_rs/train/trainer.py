@@ -135,7 +135,7 @@ def _atomic_save(obj: Any, path: Path) -> None:
 
 class Trainer:
     def __init__(self, policy: str, cfg: dict[str, Any], run_dir: Path, resume: bool = False,
-                 callback=None):
+                 callback=None, extend: bool = False):
         self.policy = policy
         self.cfg = copy.deepcopy(cfg)
         self.cfg["env"] = resolve_env_config(cfg["env"])
@@ -153,9 +153,13 @@ class Trainer:
 
         self.run_dir.mkdir(parents=True, exist_ok=True)
         ckpt_path = self.run_dir / "checkpoint.pt"
-        self.resumed = resume and ckpt_path.exists()
+        # extend: resume with more RL episodes than the run was given (it may have finished)
+        self.resumed = (resume or extend) and ckpt_path.exists()
+        self.extended_from: int | None = None  # the run's rl.episodes, where --extend raised it
+        if extend and not self.resumed:
+            raise ValueError(f"--extend: {ckpt_path} is missing (nothing to extend)")
         if self.resumed:
-            self._check_resume_config()
+            self._check_resume_config(extend)
         elif ckpt_path.exists():
             raise ValueError(f"{self.run_dir} already holds a run (checkpoint.pt): pass --resume "
                              "to continue it or choose another --out")
@@ -193,6 +197,8 @@ class Trainer:
         log_rows = None
         if self.resumed:
             log_rows = self._load_checkpoint(torch.load(ckpt_path, weights_only=False))
+            if self.extended_from is not None:
+                self._reopen_finished_run()
         self.log = RunLog(self.run_dir, log_rows,
                           extra_columns=("motion_loss",) if self.motion_weight else ())
         self.agent = ValueAgent(self.model, self.env_cfg, self.gamma,
@@ -202,7 +208,9 @@ class Trainer:
         if self.track_predictor is not None:
             self.agent.track_predictor = predict_model.from_payload(self.track_predictor)
         self._write_config()
-        self.run_info = record_run_info(self.run_dir, self.resumed)
+        extension = None if self.extended_from is None else {
+            "rl_episodes_from": self.extended_from, "rl_episodes_to": self.cfg["rl"]["episodes"]}
+        self.run_info = record_run_info(self.run_dir, self.resumed, extension)
         self.warnings = hidden_state_warnings(self.cfg)
         for message in self.warnings:
             warnings.warn(message, stacklevel=2)
@@ -214,7 +222,7 @@ class Trainer:
         with open(self.run_dir / "config.toml", "wb") as f:
             tomli_w.dump(out, f)
 
-    def _check_resume_config(self) -> None:
+    def _check_resume_config(self, extend: bool) -> None:
         path = self.run_dir / "config.toml"
         if not path.exists():
             raise ValueError(f"--resume: {path} is missing")
@@ -224,9 +232,41 @@ class Trainer:
             raise ValueError(
                 f"--resume: the run dir holds policy {saved_policy!r}, not {self.policy!r}"
             )
-        diff = differences(saved, stored(self.cfg), RUN_CONTROL)
+        diff = differences(saved, stored(self.cfg), RUN_CONTROL | {"rl.episodes"})
         if diff:
             raise ValueError(f"--resume: config differs from the run's config.toml in {diff}")
+        before, now = saved.get("rl", {}).get("episodes"), self.cfg["rl"]["episodes"]
+        if not isinstance(before, int):
+            raise ValueError(f"--resume: {path} holds no integer rl.episodes")
+        if before == now:
+            return
+        if not extend:
+            hint = "; pass --extend to give the run more RL episodes" if now > before else ""
+            raise ValueError("--resume: config differs from the run's config.toml in "
+                             f"['rl.episodes'] ({before} there, {now} here{hint})")
+        if now < before:
+            raise ValueError(f"--extend: rl.episodes = {now} is below the run's {before} "
+                             "(a run can only be given more RL episodes)")
+        self.extended_from = before
+
+    def _reopen_finished_run(self) -> None:
+        """--extend on a finished run: keep its model as model-rl<N>.pt and go on with RL.
+
+        Nothing a round does depends on rl.episodes except the size of the last round, so the
+        extended run is the run trained to the new length from the start, when the old length
+        is a whole number of rounds (train.parallel_envs)."""
+        if self.phase != "done":
+            return
+        model = self.run_dir / "model.pt"
+        if model.exists():
+            os.replace(model, self.run_dir / f"model-rl{self.rl_episodes}.pt")
+        round_size = self.cfg["train"]["parallel_envs"]
+        if self.rl_episodes % round_size:
+            warnings.warn(f"--extend: the run's last round was short ({self.rl_episodes} "
+                          f"episodes are not a multiple of train.parallel_envs = {round_size}), "
+                          "so the extended run differs from one trained to "
+                          f"{self.cfg['rl']['episodes']} episodes from the start", stacklevel=3)
+        self.phase = "rl"
 
     def _optimizer(self, phase: str) -> torch.optim.Optimizer:
         c = self.cfg[phase]
