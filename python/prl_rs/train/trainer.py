@@ -155,12 +155,11 @@ class Trainer:
         ckpt_path = self.run_dir / "checkpoint.pt"
         # extend: resume with more RL episodes than the run was given (it may have finished)
         self.resumed = (resume or extend) and ckpt_path.exists()
-        self.extended_from: int | None = None  # the run's rl.episodes, where --extend raised it
         if extend and not self.resumed:
             raise ValueError(f"--extend: {ckpt_path} is missing (nothing to extend)")
-        if self.resumed:
-            self._check_resume_config(extend)
-        elif ckpt_path.exists():
+        # The run's rl.episodes where --extend raised it, else None.
+        self.extended_from = self._check_resume_config(extend) if self.resumed else None
+        if not self.resumed and ckpt_path.exists():
             raise ValueError(f"{self.run_dir} already holds a run (checkpoint.pt): pass --resume "
                              "to continue it or choose another --out")
         torch.manual_seed(tc["seed"])
@@ -222,7 +221,9 @@ class Trainer:
         with open(self.run_dir / "config.toml", "wb") as f:
             tomli_w.dump(out, f)
 
-    def _check_resume_config(self, extend: bool) -> None:
+    def _check_resume_config(self, extend: bool) -> int | None:
+        """Refuse a config the run cannot resume with; the run's rl.episodes where
+        ``extend`` raises it, else None."""
         path = self.run_dir / "config.toml"
         if not path.exists():
             raise ValueError(f"--resume: {path} is missing")
@@ -239,7 +240,7 @@ class Trainer:
         if not isinstance(before, int):
             raise ValueError(f"--resume: {path} holds no integer rl.episodes")
         if before == now:
-            return
+            return None
         if not extend:
             hint = "; pass --extend to give the run more RL episodes" if now > before else ""
             raise ValueError("--resume: config differs from the run's config.toml in "
@@ -247,7 +248,7 @@ class Trainer:
         if now < before:
             raise ValueError(f"--extend: rl.episodes = {now} is below the run's {before} "
                              "(a run can only be given more RL episodes)")
-        self.extended_from = before
+        return before
 
     def _reopen_finished_run(self) -> None:
         """--extend on a finished run: keep its model as model-rl<N>.pt and go on with RL.
