@@ -4,6 +4,7 @@ The trials here are tiny (1 human, a few episodes, 4 test cases); most of
 their time is the start-up of the trainer and evaluator subprocesses.
 """
 
+import csv
 import json
 import os
 import shutil
@@ -22,8 +23,17 @@ from prl_rs.policies import POLICIES
 from prl_rs.sweep import backends, summary
 from prl_rs.sweep.cli import main
 from prl_rs.sweep.run import _record_or_check, select
-from prl_rs.sweep.spec import load, parse, toml_value, trainable_policies
-from prl_rs.sweep.trial import _add_cpu, _run, read_manifest, thread_env
+from prl_rs.sweep.spec import load, parse, toml_value, trainable_policies, warm_start_sources
+from prl_rs.sweep.trial import (
+    Job,
+    _add_cpu,
+    _run,
+    copy_run,
+    read_manifest,
+    thread_env,
+    warm_start_source,
+)
+from prl_rs.train.runlog import TIMING_COLUMNS
 
 TINY = """
 name = "tiny"
@@ -79,6 +89,12 @@ def summary_rows(sweep_dir):
     sets = json.loads((sweep_dir / "summary.json").read_text())["eval_sets"]
     return {name: [{k: v for k, v in row.items() if k != "git_commits"} for row in es["rows"]]
             for name, es in sets.items()}
+
+
+def read_log(run_dir):
+    """log.csv rows without the timing columns."""
+    with open(run_dir / "log.csv", newline="") as f:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
 
 
 def weights(sweep_dir, tid):
@@ -541,6 +557,88 @@ def test_only_leaves_the_other_trials_unstarted(tmp_path, reference):
     assert not (out / "trials" / IDS[1]).exists()
     rows = summary_rows(out)["test"]  # the finished trial, the other one missing
     assert [(r["method"], r["seeds_done"]) for r in rows] == [("P-RL", 1), ("CADRL", 0)]
+
+
+WARM = TINY.replace('policies = ["prl", "cadrl"]', 'policies = ["prl"]').replace(
+    'predictors = ["static"]', 'predictors = ["static"]\noverrides = [{}, { "rl.episodes" = 32 }]')
+SHORT, LONG = "prl-static-partial-seed0", "prl-static-partial-rl.episodes=32-seed0"
+
+
+def test_warm_start_sources_are_the_same_trial_trained_for_fewer_episodes(tmp_path):
+    sweep = load(write_sweep(tmp_path, WARM.replace("seeds = [0]", "seeds = [0, 1]") + """
+[[grid]]
+policies = ["prl"]
+predictors = ["static"]
+overrides = [{ "rl.episodes" = 8 }, { "rl.episodes" = 8, "rl.lr" = 0.5 }]
+"""))
+    trials = {t.id: t for t in sweep.trials}
+    assert [t.id for t in warm_start_sources(trials[LONG], sweep.trials)] == [
+        SHORT, "prl-static-partial-rl.episodes=8-seed0"]  # longest first; not seed 1, not rl.lr
+    assert warm_start_sources(trials[SHORT], sweep.trials) == [trials[
+        "prl-static-partial-rl.episodes=8-seed0"]]
+    assert warm_start_sources(trials["prl-static-partial-rl.episodes=8-seed0"],
+                              sweep.trials) == []
+
+
+def _finished_run(run_dir, episodes, round_size, done=True):
+    run_dir.mkdir(parents=True)
+    (run_dir / "trial.json").write_text(json.dumps({"train": {"done": done}}))
+    (run_dir / "config.toml").write_text(
+        f"[rl]\nepisodes = {episodes}\n[train]\nparallel_envs = {round_size}\n")
+    (run_dir / "checkpoint.pt").write_text("x")
+    return str(run_dir)
+
+
+def test_a_warm_start_needs_a_finished_source_that_ended_on_a_whole_round(tmp_path):
+    trial = next(t for t in load(write_sweep(tmp_path, WARM)).trials if t.id == LONG)
+    sources = (("running", _finished_run(tmp_path / "a", 16, 4, done=False)),
+               ("short-round", _finished_run(tmp_path / "b", 14, 4)),
+               ("whole", _finished_run(tmp_path / "c", 12, 4)))
+    job = Job(trial, str(tmp_path / "t"), 1, {}, sources)
+    assert warm_start_source(job) == {"from": "whole", "rl_episodes": 12}
+    assert warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources[:2])) is None
+
+
+def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
+    f = write_sweep(tmp_path, WARM)
+    warm, cold = tmp_path / "warm", tmp_path / "cold"
+    # One at a time, in the sweep's order: the 16-episode trial finishes first.
+    assert main(["run", str(f), "--out", str(warm), "--cpus", "1", "--no-progress"]) == 0
+    assert main(["run", str(f), "--out", str(cold), "--cpus", "1", "--no-progress",
+                 "--only", LONG, "--no-warm-start"]) == 0
+    m = read_manifest(warm / "trials" / LONG)
+    assert m["status"] == "done" and m["warm_start"] == {"from": SHORT, "rl_episodes": 16}
+    assert "warm_start" not in read_manifest(cold / "trials" / LONG)
+    log = (warm / "trials" / LONG / "train.log").read_text()
+    assert "--extend" in log and "--resume" not in log
+    info = json.loads((warm / "trials" / LONG / "run_info.json").read_text())
+    assert info["extensions"] == [{"rl_episodes_from": 16, "rl_episodes_to": 32}]
+    # Its own evaluation, not the source's copied
+    assert (warm / "trials" / LONG / "eval-test.log").read_text().count("prl_rs.evaluate") == 1
+    # The same model, training log and test figures as training it from the start.
+    a, b = weights(warm, LONG), weights(cold, LONG)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert read_log(warm / "trials" / LONG) == read_log(cold / "trials" / LONG)
+    assert eval_metrics(warm, LONG) == eval_metrics(cold, LONG)
+    # The source is untouched.
+    assert read_manifest(warm / "trials" / SHORT)["status"] == "done"
+    assert "episodes = 16" in (warm / "trials" / SHORT / "config.toml").read_text()
+
+
+def test_copy_run_leaves_the_source_s_manifest_logs_and_evaluations(tmp_path):
+    src, dst = tmp_path / "src", tmp_path / "dst"
+    for name in ("checkpoint.pt", "config.toml", "log.csv", "model.pt", "trial.json",
+                 "train.log", "eval-test.log", "eval-test/metrics.json", "tb/events"):
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        (src / name).write_text(name)
+    (dst / "tb").mkdir(parents=True)
+    (dst / "tb" / "stale").write_text("an attempt that died before its first checkpoint")
+    (dst / "train.log").write_text("mine")
+    copy_run(src, dst)
+    assert sorted(p.name for p in dst.iterdir()) == [
+        "checkpoint.pt", "config.toml", "log.csv", "model.pt", "tb", "train.log"]
+    assert (dst / "train.log").read_text() == "mine"
+    assert [p.name for p in (dst / "tb").iterdir()] == ["events"]
 
 
 def test_an_exported_trial_re_evaluates_to_the_sweep_s_figures(tmp_path, reference):

@@ -21,7 +21,9 @@ A sweep file lists a trainer config, training seeds, [[grid]] blocks
 (name = [evaluator flags]); see docs/sweeps.md. Each trial trains with
 `python -m prl_rs.train ... --resume` into SWEEP_DIR/trials/<id>/ and is then
 evaluated with `python -m prl_rs.evaluate --run ... --out .../eval-<set>`.
-Killed or interrupted, the same command continues where it stopped.
+Killed or interrupted, the same command continues where it stopped. A trial
+that only trains longer (rl.episodes) than a finished trial of the sweep
+starts from a copy of that trial's run (--extend; see --no-warm-start).
 """
 
 
@@ -66,6 +68,11 @@ def parser() -> argparse.ArgumentParser:
                    help="run only the trials whose id matches this glob (repeatable; "
                    "e.g. --only 'belief-constant_velocity-partial-seed[12]'), in the "
                    "order of the patterns; the summary still covers every finished trial")
+    r.add_argument("--no-warm-start", dest="warm_start", action="store_false",
+                   help="train every trial from the start. By default a trial that differs "
+                   "from a finished trial of the sweep only in a larger rl.episodes starts "
+                   "from a copy of that trial's run and trains the rest (train --extend; "
+                   "the same result, bit for bit, in less time)")
 
     s = sub.add_parser("summary", help="write and print the summary of a sweep dir",
                        description="Table 1 rows per eval set from a sweep dir (finished "
@@ -116,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         return run_sweep(sweep, out, backend=args.backend, parallel=args.parallel,
                          cpus=args.cpus, cpus_per_trial=args.cpus_per_trial,
                          address=args.address, live=not args.no_progress, console=console,
-                         amend=args.amend, only=args.only)
+                         amend=args.amend, only=args.only, warm_start=args.warm_start)
     except (ValueError, FileNotFoundError) as exc:
         console.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
         return 2

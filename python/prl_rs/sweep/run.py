@@ -123,6 +123,10 @@ def plan(sweep: Sweep, out: Path, share: int, console: Console,
         console.print(f"[bold]{t.id}[/] ({state})", highlight=False)
         console.print("  " + shlex.join(train_command(t, run_dir, share, share)),
                       highlight=False, soft_wrap=True)
+        sources = spec_mod.warm_start_sources(t, sweep.trials)
+        if sources and not (run_dir / "checkpoint.pt").exists():
+            console.print(f"  (or, once {sources[0].id} has trained, from a copy of its run "
+                          "with --extend instead of --resume)", highlight=False, soft_wrap=True)
         for name, flags in sweep.evals.items():
             console.print("  " + shlex.join(eval_command(run_dir, name, flags, share)),
                           highlight=False, soft_wrap=True)
@@ -132,9 +136,10 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
               cpus: int | None = None, cpus_per_trial: int | None = None,
               address: str | None = None, live: bool = True,
               console: Console | None = None, amend: bool = False,
-              only: list[str] | None = None) -> int:
+              only: list[str] | None = None, warm_start: bool = True) -> int:
     """Run what is left of a sweep (of its trials matching ``only``, in that
-    order); 0 when every trial run is done, 1 when some failed."""
+    order); 0 when every trial run is done, 1 when some failed. ``warm_start``:
+    a trial that only trains longer than another may start from its finished run."""
     console = console or Console()
     out = Path(out).resolve()
     if parallel < 1 or (cpus is not None and cpus < 1) or (cpus_per_trial or 1) < 1:
@@ -153,7 +158,8 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
         results: dict[str, dict] = {}
         with make_backend(backend, parallel, cpus, address) as runner:
             share = share_of(runner.cpus, parallel, cpus_per_trial)
-            jobs = [Job(t, str(out / "trials" / t.id), share, sweep.evals) for t in todo]
+            jobs = [Job(t, str(out / "trials" / t.id), share, sweep.evals,
+                        _warm_from(t, sweep, out) if warm_start else ()) for t in todo]
             by_only = f" ({len(chosen)} chosen by --only)" if only else ""
             console.print(f"sweep {sweep.name}: {len(sweep.trials)} trials{by_only}, {n_done} already "
                           f"done; {runner.name} backend, {parallel} at a time, "
@@ -181,6 +187,11 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
                           soft_wrap=True)
             return 1
         return 0
+
+
+def _warm_from(trial: Trial, sweep: Sweep, out: Path) -> tuple[tuple[str, str], ...]:
+    return tuple((t.id, str(out / "trials" / t.id))
+                 for t in spec_mod.warm_start_sources(trial, sweep.trials))
 
 
 def default_out(sweep: Sweep) -> Path:

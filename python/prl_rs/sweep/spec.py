@@ -60,11 +60,19 @@ class Trial:
     label: str  # the grid block's overrides, as shown in tables ("" for none)
     config: str  # a shipped config name or an absolute path
     il_source: str
+    rl_episodes: int = 0  # the trainer's rl.episodes for this trial (config or override)
 
     @property
     def group(self) -> tuple[str, str, str, str]:
         """The grid point without the seed: the rows that pool seeds."""
         return (self.policy, self.predictor, self.observability, self.label)
+
+    def warm_start_key(self) -> tuple:
+        """Everything that shapes the run but rl.episodes: trials with the same key
+        train alike up to the shorter one's length (``warm_start_sources``)."""
+        rest = {k: v for k, v in self.overrides.items() if k != "rl.episodes"}
+        return (self.policy, self.predictor, self.observability, self.seed, self.config,
+                self.il_source, json.dumps(rest, sort_keys=True, default=str))
 
     def train_sets(self) -> list[str]:
         """--set items of the training command (the thread counts are added per run)."""
@@ -337,7 +345,16 @@ def _trial(config, policy, predictor, obs, seed, shared, own, build_config, reso
     tid = f"{policy}-{predictor}-{obs}{_slug(own)}-seed{seed}"
     return Trial(id=tid, policy=policy, predictor=predictor, observability=obs, seed=seed,
                  overrides=dict(sorted(overrides.items())), label=_label(own), config=config,
-                 il_source=cfg["il"]["source"])
+                 il_source=cfg["il"]["source"], rl_episodes=cfg["rl"]["episodes"])
+
+
+def warm_start_sources(trial: Trial, trials: list[Trial]) -> list[Trial]:
+    """The trials a run of ``trial`` could continue from: the same run but for fewer RL
+    episodes, longest first (the trainer's ``--extend`` gives a finished one the rest)."""
+    key = trial.warm_start_key()
+    shorter = [t for t in trials
+               if t.rl_episodes < trial.rl_episodes and t.warm_start_key() == key]
+    return sorted(shorter, key=lambda t: -t.rl_episodes)
 
 
 def touched_trials(stored: dict[str, Any], new: dict[str, Any]) -> list[str]:

@@ -5,6 +5,12 @@ Both backends run :func:`run_trial` (the Ray one inside a task). The trial's
 it stands; ``status == "done"`` is the done-marker a rerun skips. A killed
 trial resumes: training with the trainer's own ``--resume`` from its last
 checkpoint, evaluation from the first eval set not marked done.
+
+A trial that is another finished trial of the sweep trained for more RL
+episodes (``spec.warm_start_sources``) starts from a copy of that trial's run
+and trains the rest with the trainer's ``--extend``: the same model, log and
+metrics as training it from the start (tests/python/test_sweep.py), minus the
+episodes already trained. ``trial.json`` says so under ``warm_start``.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import shlex
+import shutil
 import signal
 import socket
 import subprocess
@@ -55,6 +62,8 @@ class Job:
     run_dir: str
     threads: int
     evals: dict[str, list[str]]
+    # (trial id, run dir) of the trials it may warm-start from, longest first
+    warm_from: tuple[tuple[str, str], ...] = ()
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any] | None:
@@ -99,15 +108,64 @@ def train_threads(run_dir: Path, share: int) -> tuple[int, int]:
     return share, share
 
 
-def train_command(trial: Trial, run_dir: Path, torch_threads: int, sim_threads: int) -> list[str]:
+def train_command(trial: Trial, run_dir: Path, torch_threads: int, sim_threads: int,
+                  extend: bool = False) -> list[str]:
+    """``extend``: the run dir holds a shorter sibling's run (a warm start); --extend
+    gives it this trial's rl.episodes and otherwise resumes like --resume."""
     cmd = [sys.executable, "-m", "prl_rs.train", "--policy", trial.policy,
            "--config", trial.config, "--seed", str(trial.seed), "--out", str(run_dir),
-           "--resume", "--no-progress"]
+           "--extend" if extend else "--resume", "--no-progress"]
     sets = [*trial.train_sets(), f"train.torch_threads={torch_threads}",
             f"train.sim_threads={sim_threads}"]
     for item in sets:
         cmd += ["--set", item]
     return cmd
+
+
+def warm_start_source(job: Job) -> dict[str, Any] | None:
+    """The longest of ``job.warm_from`` whose training has finished, as trial.json's
+    ``warm_start`` entry, or None. Only a run that ended on a whole round qualifies:
+    one with a short last round would not continue as the longer run does."""
+    for source_id, source_dir in job.warm_from:
+        src = Path(source_dir)
+        m = read_manifest(src)
+        if not (m and m.get("train", {}).get("done") and (src / "checkpoint.pt").is_file()
+                and (src / "config.toml").is_file()):
+            continue
+        with (src / "config.toml").open("rb") as f:
+            cfg = tomllib.load(f)
+        episodes = cfg.get("rl", {}).get("episodes")
+        round_size = cfg.get("train", {}).get("parallel_envs")
+        if (isinstance(episodes, int) and isinstance(round_size, int) and round_size > 0
+                and episodes < job.trial.rl_episodes and episodes % round_size == 0):
+            return {"from": source_id, "rl_episodes": episodes}
+    return None
+
+
+# What a warm start leaves behind of the source's run dir: its manifest, logs and evaluations.
+def _not_copied(name: str) -> bool:
+    return name == MANIFEST or name.startswith(("eval-", ".")) or name.endswith(".log")
+
+
+def copy_run(src: Path, dst: Path) -> None:
+    """Copy a trainer run dir's files into dst via a staging dir, checkpoint.pt last:
+    until it is in place, dst holds no run to resume (a kill means a fresh copy)."""
+    stage = dst / ".warm-start"
+    shutil.rmtree(stage, ignore_errors=True)
+    stage.mkdir()
+    for p in src.iterdir():
+        if _not_copied(p.name):
+            continue
+        if p.is_dir():
+            shutil.copytree(p, stage / p.name)
+        else:
+            shutil.copy2(p, stage / p.name)
+    for p in sorted(stage.iterdir(), key=lambda p: p.name == "checkpoint.pt"):
+        target = dst / p.name
+        if target.is_dir():
+            shutil.rmtree(target)  # e.g. tb/ of an attempt that died before its first checkpoint
+        os.replace(p, target)
+    stage.rmdir()
 
 
 def eval_command(run_dir: Path, name: str, flags: list[str], threads: int) -> list[str]:
@@ -217,9 +275,23 @@ def run_trial(job: Job) -> dict[str, Any]:
 
     # 1. Train (or continue training) unless the model is already there.
     if not (m["train"]["done"] and (run_dir / "model.pt").is_file()):
+        if not (run_dir / "checkpoint.pt").exists():
+            # Nothing to resume: start from a finished shorter sibling where there is one.
+            # The manifest names it before the copy, so that a run dir holding the copied
+            # checkpoint is always extended, never plainly resumed.
+            m.pop("warm_start", None)
+            source = warm_start_source(job)
+            if source is not None:
+                m["warm_start"] = source
+                write_manifest(run_dir, m)
+                copy_run(Path(dict(job.warm_from)[source["from"]]), run_dir)
+                with (run_dir / "train.log").open("a") as log:
+                    log.write(f"\nwarm start: copied {source['from']}'s run "
+                              f"({source['rl_episodes']} RL episodes); --extend trains the rest\n")
         torch_threads, sim_threads = train_threads(run_dir, job.threads)
-        ok, seconds, cpu = step("train", train_command(trial, run_dir, torch_threads,
-                                                       sim_threads), "train.log", torch_threads)
+        cmd = train_command(trial, run_dir, torch_threads, sim_threads,
+                            extend=m.get("warm_start") is not None)
+        ok, seconds, cpu = step("train", cmd, "train.log", torch_threads)
         _add_cpu(m["train"], cpu)
         m["train"]["seconds"] += seconds
         if not ok:
