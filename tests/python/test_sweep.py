@@ -29,6 +29,7 @@ from prl_rs.sweep.trial import (
     _add_cpu,
     _run,
     copy_run,
+    next_job,
     read_manifest,
     thread_env,
     warm_start_source,
@@ -599,11 +600,30 @@ def test_a_warm_start_needs_a_finished_source_that_ended_on_a_whole_round(tmp_pa
     assert warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources[:2])) is None
 
 
+def test_a_job_waits_for_its_warm_start_source_to_finish_training(tmp_path):
+    trials = {t.id: t for t in load(write_sweep(tmp_path, WARM)).trials}
+    source = tmp_path / "short"
+    short = Job(trials[SHORT], str(source), 1, {})
+    long = Job(trials[LONG], str(tmp_path / "long"), 1, {}, ((SHORT, str(source)),))
+    pending = [long]
+    assert next_job(pending, [short]) is None and pending == [long]  # the source trains
+    pending = [long, short]
+    assert next_job(pending, []) is short and pending == [long]  # sources go first
+    source.mkdir()
+    (source / "trial.json").write_text(json.dumps({"train": {"done": True}}))
+    (source / "config.toml").write_text("")
+    (source / "checkpoint.pt").write_text("")
+    assert next_job(pending, [short]) is long  # trained, now evaluating: go
+    pending = [Job(trials[LONG], str(tmp_path / "long"), 1, {}, ((SHORT, str(tmp_path / "x")),))]
+    assert next_job(pending, []) is not None  # a source not in this run: nothing to wait for
+
+
 def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
     f = write_sweep(tmp_path, WARM)
     warm, cold = tmp_path / "warm", tmp_path / "cold"
-    # One at a time, in the sweep's order: the 16-episode trial finishes first.
-    assert main(["run", str(f), "--out", str(warm), "--cpus", "1", "--no-progress"]) == 0
+    # Two at a time: the 32-episode trial waits for the 16-episode one to finish training.
+    assert main(["run", str(f), "--out", str(warm), "--parallel", "2", "--cpus-per-trial", "1",
+                 "--no-progress"]) == 0
     assert main(["run", str(f), "--out", str(cold), "--cpus", "1", "--no-progress",
                  "--only", LONG, "--no-warm-start"]) == 0
     m = read_manifest(warm / "trials" / LONG)

@@ -5,7 +5,8 @@ A backend knows how many CPUs it has (``cpus``) and runs jobs with
 ``run(jobs, on_start, on_result, tick)``: ``on_start(job)`` when a trial is
 handed out, ``on_result(job, manifest)`` as each one ends, ``tick()`` about
 once a second (the progress display). Both run the same
-:func:`prl_rs.sweep.trial.run_trial`.
+:func:`prl_rs.sweep.trial.run_trial`, and both hand jobs out in order but for
+those that wait for a warm start's source (:func:`prl_rs.sweep.trial.next_job`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import Any
 
 from prl_rs.sweep import trial as trial_mod
-from prl_rs.sweep.trial import Job, read_manifest, run_trial
+from prl_rs.sweep.trial import Job, next_job, read_manifest, run_trial
 
 RAY_MISSING = ('the ray backend needs Ray, an optional dependency: pip install ".[sweep]" '
                '(or pip install "ray>=2.9")')
@@ -57,7 +58,9 @@ class LocalBackend:
             try:
                 while pending or running:
                     while pending and len(running) < self.parallel:
-                        job = pending.pop(0)
+                        job = next_job(pending, running.values())
+                        if job is None:  # the rest wait for a warm start's source
+                            break
                         on_start(job)
                         running[pool.submit(run_trial, job)] = job
                     done, _ = wait(running, timeout=1.0, return_when=FIRST_COMPLETED)
@@ -114,7 +117,9 @@ class RayBackend:
         try:
             while pending or running:
                 while pending and len(running) < self.parallel:
-                    job = pending.pop(0)
+                    job = next_job(pending, running.values())
+                    if job is None:  # the rest wait for a warm start's source
+                        break
                     on_start(job)
                     running[remote.options(num_cpus=job.threads).remote(job)] = job
                 done, _ = ray.wait(list(running), num_returns=1, timeout=1.0)

@@ -26,6 +26,7 @@ import sys
 import threading
 import time
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -122,15 +123,34 @@ def train_command(trial: Trial, run_dir: Path, torch_threads: int, sim_threads: 
     return cmd
 
 
+def _trained(run_dir: Path) -> bool:
+    """A trial whose training has finished and left its checkpoint (a warm start's source)."""
+    m = read_manifest(run_dir)
+    return bool(m and m.get("train", {}).get("done") and (run_dir / "checkpoint.pt").is_file()
+                and (run_dir / "config.toml").is_file())
+
+
+def next_job(pending: list[Job], running: Iterable[Job]) -> Job | None:
+    """Take the first pending job that is not waiting for a warm start, or None. A job
+    waits while one of its sources is a job of this run (pending or running) that has not
+    finished training: started now it would train from the start, and waiting for the
+    source ends no later, since what is left after the source is less than what they share."""
+    running = list(running)
+    active = {j.trial.id for j in (*pending, *running)}
+    for i, job in enumerate(pending):
+        if not any(sid in active and not _trained(Path(sdir)) for sid, sdir in job.warm_from):
+            return pending.pop(i)
+    # Sources only run ahead of what waits for them, so something runs; if not, never stall.
+    return None if running or not pending else pending.pop(0)
+
+
 def warm_start_source(job: Job) -> dict[str, Any] | None:
     """The longest of ``job.warm_from`` whose training has finished, as trial.json's
     ``warm_start`` entry, or None. Only a run that ended on a whole round qualifies:
     one with a short last round would not continue as the longer run does."""
     for source_id, source_dir in job.warm_from:
         src = Path(source_dir)
-        m = read_manifest(src)
-        if not (m and m.get("train", {}).get("done") and (src / "checkpoint.pt").is_file()
-                and (src / "config.toml").is_file()):
+        if not _trained(src):
             continue
         with (src / "config.toml").open("rb") as f:
             cfg = tomllib.load(f)
