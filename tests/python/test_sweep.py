@@ -13,8 +13,10 @@ import subprocess
 import sys
 import time
 import tomllib
+from pathlib import Path
 
 import pytest
+import tomli_w
 import torch
 
 from prl_rs.evaluate.config import parse_value
@@ -28,7 +30,9 @@ from prl_rs.sweep.trial import (
     Job,
     _add_cpu,
     _run,
+    clear_run,
     copy_run,
+    holds_shorter_run,
     next_job,
     read_manifest,
     thread_env,
@@ -579,25 +583,44 @@ overrides = [{ "rl.episodes" = 8 }, { "rl.episodes" = 8, "rl.lr" = 0.5 }]
         "prl-static-partial-rl.episodes=8-seed0"]]
     assert warm_start_sources(trials["prl-static-partial-rl.episodes=8-seed0"],
                               sweep.trials) == []
+    # A source whose last round is short (10 episodes, rounds of 4) is never one.
+    other = load(write_sweep(tmp_path, WARM.replace("{}", '{ "rl.episodes" = 10 }'), "b.toml"))
+    assert warm_start_sources(other.trials[1], other.trials) == []
 
 
-def _finished_run(run_dir, episodes, round_size, done=True):
+def _finished_run(run_dir, trial, episodes, *sets, done=True):
+    """A trial dir as a finished training of ``trial`` at ``episodes`` leaves it."""
+    from prl_rs.evaluate.config import resolve_env_config
+    from prl_rs.train.config import build_config, stored
+
+    cfg, _ = build_config(trial.config, [*trial.train_sets(), f"rl.episodes={episodes}", *sets],
+                          trial.seed)
+    cfg["env"] = resolve_env_config(cfg["env"])
     run_dir.mkdir(parents=True)
     (run_dir / "trial.json").write_text(json.dumps({"train": {"done": done}}))
-    (run_dir / "config.toml").write_text(
-        f"[rl]\nepisodes = {episodes}\n[train]\nparallel_envs = {round_size}\n")
+    with (run_dir / "config.toml").open("wb") as f:
+        tomli_w.dump({"policy": {"name": trial.policy}, **stored(cfg)}, f)
+    (run_dir / "run_info.json").write_text(json.dumps({"commits": ["abc"]}))
     (run_dir / "checkpoint.pt").write_text("x")
     return str(run_dir)
 
 
-def test_a_warm_start_needs_a_finished_source_that_ended_on_a_whole_round(tmp_path):
+def test_a_warm_start_needs_a_finished_source_with_the_trial_s_config(tmp_path):
     trial = next(t for t in load(write_sweep(tmp_path, WARM)).trials if t.id == LONG)
-    sources = (("running", _finished_run(tmp_path / "a", 16, 4, done=False)),
-               ("short-round", _finished_run(tmp_path / "b", 14, 4)),
-               ("whole", _finished_run(tmp_path / "c", 12, 4)))
-    job = Job(trial, str(tmp_path / "t"), 1, {}, sources)
-    assert warm_start_source(job) == {"from": "whole", "rl_episodes": 12}
-    assert warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources[:2])) is None
+    assert trial.parallel_envs == 4
+    sources = (("running", _finished_run(tmp_path / "a", trial, 16, done=False)),
+               ("short-round", _finished_run(tmp_path / "b", trial, 14)),
+               ("drifted", _finished_run(tmp_path / "c", trial, 12, "rl.lr=0.5")),
+               ("whole", _finished_run(tmp_path / "d", trial, 8)))
+    source, skipped = warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources))
+    assert source == {"from": "whole", "rl_episodes": 8, "commits": ["abc"]}
+    assert len(skipped) == 2 and "last round was short" in skipped[0]
+    assert "differs in ['rl.lr']" in skipped[1]
+    assert warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources[:3]))[0] is None
+    # A run dir holding the copy is extended; one at the trial's own length is resumed.
+    assert holds_shorter_run(tmp_path / "d", trial)
+    assert not holds_shorter_run(tmp_path / "t", trial)
+    assert not holds_shorter_run(Path(_finished_run(tmp_path / "e", trial, 32)), trial)
 
 
 def test_a_job_waits_for_its_warm_start_source_to_finish_training(tmp_path):
@@ -627,7 +650,8 @@ def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
     assert main(["run", str(f), "--out", str(cold), "--cpus", "1", "--no-progress",
                  "--only", LONG, "--no-warm-start"]) == 0
     m = read_manifest(warm / "trials" / LONG)
-    assert m["status"] == "done" and m["warm_start"] == {"from": SHORT, "rl_episodes": 16}
+    assert m["status"] == "done" and m["warm_start"]["from"] == SHORT
+    assert m["warm_start"]["rl_episodes"] == 16 and m["warm_start"]["commits"]
     assert "warm_start" not in read_manifest(cold / "trials" / LONG)
     log = (warm / "trials" / LONG / "train.log").read_text()
     assert "--extend" in log and "--resume" not in log
@@ -643,6 +667,15 @@ def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
     # The source is untouched.
     assert read_manifest(warm / "trials" / SHORT)["status"] == "done"
     assert "episodes = 16" in (warm / "trials" / SHORT / "config.toml").read_text()
+
+
+def test_clear_run_removes_a_cut_short_copy_but_not_the_trial_s_own_files(tmp_path):
+    for name in ("model.pt", "tb/events", ".warm-start/checkpoint.pt", "trial.json",
+                 "train.log", "eval-test/metrics.json"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(name)
+    clear_run(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["eval-test", "train.log", "trial.json"]
 
 
 def test_copy_run_leaves_the_source_s_manifest_logs_and_evaluations(tmp_path):

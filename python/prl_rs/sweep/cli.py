@@ -69,10 +69,12 @@ def parser() -> argparse.ArgumentParser:
                    "e.g. --only 'belief-constant_velocity-partial-seed[12]'), in the "
                    "order of the patterns; the summary still covers every finished trial")
     r.add_argument("--no-warm-start", dest="warm_start", action="store_false",
-                   help="train every trial from the start. By default a trial that differs "
-                   "from a finished trial of the sweep only in a larger rl.episodes starts "
-                   "from a copy of that trial's run and trains the rest (train --extend; "
-                   "the same result, bit for bit, in less time)")
+                   help="start no warm start: trials not yet begun train from the start. By "
+                   "default a trial that differs from a trial of the sweep only in a larger "
+                   "rl.episodes waits for that trial's training, then starts from a copy of "
+                   "its run and trains the rest (train --extend: the same result, bit for "
+                   "bit, in less time). A trial already warm-started goes on from its copy; "
+                   "delete trials/<id>/ to train it from the start")
 
     s = sub.add_parser("summary", help="write and print the summary of a sweep dir",
                        description="Table 1 rows per eval set from a sweep dir (finished "
@@ -118,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             from prl_rs.sweep.backends import available_cpus
 
             share = share_of(args.cpus or available_cpus(), args.parallel, args.cpus_per_trial)
-            plan(sweep, out.resolve(), share, console, args.only)
+            plan(sweep, out.resolve(), share, console, args.only, args.warm_start)
             return 0
         return run_sweep(sweep, out, backend=args.backend, parallel=args.parallel,
                          cpus=args.cpus, cpus_per_trial=args.cpus_per_trial,

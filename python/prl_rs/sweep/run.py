@@ -24,7 +24,7 @@ from prl_rs.sweep import summary
 from prl_rs.sweep.backends import make_backend
 from prl_rs.sweep.display import Display
 from prl_rs.sweep.spec import Sweep, Trial
-from prl_rs.sweep.trial import Job, eval_command, is_done, train_command
+from prl_rs.sweep.trial import Job, eval_command, holds_shorter_run, is_done, train_command
 
 
 @contextlib.contextmanager
@@ -115,18 +115,20 @@ def select(trials: list[Trial], only: list[str] | None) -> list[Trial]:
 
 
 def plan(sweep: Sweep, out: Path, share: int, console: Console,
-         only: list[str] | None = None) -> None:
+         only: list[str] | None = None, warm_start: bool = True) -> None:
     """--dry-run: each trial's commands, nothing run or written."""
     for t in select(sweep.trials, only):
         run_dir = out / "trials" / t.id
         state = "done" if is_done(run_dir, sweep.evals) else "to run"
         console.print(f"[bold]{t.id}[/] ({state})", highlight=False)
-        console.print("  " + shlex.join(train_command(t, run_dir, share, share)),
+        console.print("  " + shlex.join(train_command(t, run_dir, share, share,
+                                                      holds_shorter_run(run_dir, t))),
                       highlight=False, soft_wrap=True)
-        sources = spec_mod.warm_start_sources(t, sweep.trials)
+        sources = spec_mod.warm_start_sources(t, sweep.trials) if warm_start else []
         if sources and not (run_dir / "checkpoint.pt").exists():
-            console.print(f"  (or, once {sources[0].id} has trained, from a copy of its run "
-                          "with --extend instead of --resume)", highlight=False, soft_wrap=True)
+            names = " or ".join(s.id for s in sources)
+            console.print(f"  (warm start: after {names} has trained, from a copy of its run, "
+                          "with --extend for --resume)", highlight=False, soft_wrap=True)
         for name, flags in sweep.evals.items():
             console.print("  " + shlex.join(eval_command(run_dir, name, flags, share)),
                           highlight=False, soft_wrap=True)

@@ -61,6 +61,7 @@ class Trial:
     config: str  # a shipped config name or an absolute path
     il_source: str
     rl_episodes: int = 0  # the trainer's rl.episodes for this trial (config or override)
+    parallel_envs: int = 0  # its train.parallel_envs: episodes per RL round
 
     @property
     def group(self) -> tuple[str, str, str, str]:
@@ -345,15 +346,19 @@ def _trial(config, policy, predictor, obs, seed, shared, own, build_config, reso
     tid = f"{policy}-{predictor}-{obs}{_slug(own)}-seed{seed}"
     return Trial(id=tid, policy=policy, predictor=predictor, observability=obs, seed=seed,
                  overrides=dict(sorted(overrides.items())), label=_label(own), config=config,
-                 il_source=cfg["il"]["source"], rl_episodes=cfg["rl"]["episodes"])
+                 il_source=cfg["il"]["source"], rl_episodes=cfg["rl"]["episodes"],
+                 parallel_envs=cfg["train"]["parallel_envs"])
 
 
 def warm_start_sources(trial: Trial, trials: list[Trial]) -> list[Trial]:
     """The trials a run of ``trial`` could continue from: the same run but for fewer RL
-    episodes, longest first (the trainer's ``--extend`` gives a finished one the rest)."""
+    episodes, longest first (the trainer's ``--extend`` gives a finished one the rest).
+    Only those that end on a whole round: one with a short last round would not go on
+    as the longer run does."""
     key = trial.warm_start_key()
     shorter = [t for t in trials
-               if t.rl_episodes < trial.rl_episodes and t.warm_start_key() == key]
+               if t.rl_episodes < trial.rl_episodes and t.warm_start_key() == key
+               and t.parallel_envs > 0 and t.rl_episodes % t.parallel_envs == 0]
     return sorted(shorter, key=lambda t: -t.rl_episodes)
 
 

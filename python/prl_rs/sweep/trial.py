@@ -144,10 +144,28 @@ def next_job(pending: list[Job], running: Iterable[Job]) -> Job | None:
     return None if running or not pending else pending.pop(0)
 
 
-def warm_start_source(job: Job) -> dict[str, Any] | None:
-    """The longest of ``job.warm_from`` whose training has finished, as trial.json's
-    ``warm_start`` entry, or None. Only a run that ended on a whole round qualifies:
-    one with a short last round would not continue as the longer run does."""
+def _config_differences(trial: Trial, saved: dict[str, Any]) -> list[str]:
+    """Keys in which a run's config.toml differs from the config this trial trains with,
+    but for rl.episodes, the thread counts (a warm start keeps the source's) and what
+    --resume ignores: a source trained before a config or default changed shows here."""
+    from prl_rs.evaluate.config import resolve_env_config
+    from prl_rs.train.config import RUN_CONTROL, build_config, differences, stored
+
+    cfg, _ = build_config(trial.config, trial.train_sets(), trial.seed)
+    cfg["env"] = resolve_env_config(cfg["env"])
+    saved = dict(saved)
+    policy = saved.pop("policy", {}).get("name")
+    ignore = RUN_CONTROL | {"rl.episodes", "train.torch_threads", "train.sim_threads"}
+    return (["policy"] if policy != trial.policy else []) + differences(saved, stored(cfg), ignore)
+
+
+def warm_start_source(job: Job) -> tuple[dict[str, Any] | None, list[str]]:
+    """(The longest of ``job.warm_from`` that has finished training and can be extended
+    into this trial, as trial.json's ``warm_start`` entry, or None; why others could not).
+    Only a run that ended on a whole round qualifies (one with a short last round would
+    not continue as the longer run does), and only one whose config is this trial's but
+    for rl.episodes (the trainer's --extend would refuse any other difference)."""
+    skipped = []
     for source_id, source_dir in job.warm_from:
         src = Path(source_dir)
         if not _trained(src):
@@ -156,15 +174,46 @@ def warm_start_source(job: Job) -> dict[str, Any] | None:
             cfg = tomllib.load(f)
         episodes = cfg.get("rl", {}).get("episodes")
         round_size = cfg.get("train", {}).get("parallel_envs")
-        if (isinstance(episodes, int) and isinstance(round_size, int) and round_size > 0
-                and episodes < job.trial.rl_episodes and episodes % round_size == 0):
-            return {"from": source_id, "rl_episodes": episodes}
-    return None
+        if not (isinstance(episodes, int) and isinstance(round_size, int) and round_size > 0
+                and episodes < job.trial.rl_episodes):
+            skipped.append(f"{source_id}: rl.episodes = {episodes!r} is not below "
+                           f"{job.trial.rl_episodes}")
+        elif episodes % round_size:
+            skipped.append(f"{source_id}: its last round was short ({episodes} episodes, "
+                           f"rounds of {round_size})")
+        elif diff := _config_differences(job.trial, cfg):
+            skipped.append(f"{source_id}: its config.toml differs in {diff} (trained "
+                           "before a config or default changed?)")
+        else:
+            info = src / "run_info.json"
+            commits = json.loads(info.read_text()).get("commits") if info.is_file() else None
+            return {"from": source_id, "rl_episodes": episodes, "commits": commits}, skipped
+    return None, skipped
+
+
+def holds_shorter_run(run_dir: Path, trial: Trial) -> bool:
+    """run_dir holds a checkpoint of a run with fewer RL episodes than the trial's: a warm
+    start's copy (or its extension, killed before the new length was written)."""
+    cfg_path = run_dir / "config.toml"
+    if not ((run_dir / "checkpoint.pt").is_file() and cfg_path.is_file()):
+        return False
+    with cfg_path.open("rb") as f:
+        episodes = tomllib.load(f).get("rl", {}).get("episodes")
+    return isinstance(episodes, int) and episodes < trial.rl_episodes
 
 
 # What a warm start leaves behind of the source's run dir: its manifest, logs and evaluations.
 def _not_copied(name: str) -> bool:
     return name == MANIFEST or name.startswith(("eval-", ".")) or name.endswith(".log")
+
+
+def clear_run(run_dir: Path) -> None:
+    """Remove a trainer run's files (and a warm start's staging dir) from a trial dir,
+    keeping the trial's manifest, logs and evaluations."""
+    shutil.rmtree(run_dir / ".warm-start", ignore_errors=True)
+    for p in run_dir.iterdir():
+        if not _not_copied(p.name):
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
 def copy_run(src: Path, dst: Path) -> None:
@@ -174,7 +223,7 @@ def copy_run(src: Path, dst: Path) -> None:
     shutil.rmtree(stage, ignore_errors=True)
     stage.mkdir()
     for p in src.iterdir():
-        if _not_copied(p.name):
+        if _not_copied(p.name) or p.name.endswith(".tmp"):  # .tmp: a save cut short
             continue
         if p.is_dir():
             shutil.copytree(p, stage / p.name)
@@ -297,20 +346,34 @@ def run_trial(job: Job) -> dict[str, Any]:
     if not (m["train"]["done"] and (run_dir / "model.pt").is_file()):
         if not (run_dir / "checkpoint.pt").exists():
             # Nothing to resume: start from a finished shorter sibling where there is one.
-            # The manifest names it before the copy, so that a run dir holding the copied
-            # checkpoint is always extended, never plainly resumed.
-            m.pop("warm_start", None)
-            source = warm_start_source(job)
-            if source is not None:
-                m["warm_start"] = source
+            if m.pop("warm_start", None) is not None:
+                clear_run(run_dir)  # a copy cut short: none of the source's files may stay
+            if STOP.is_set():
+                m.update(status="interrupted", stage=None, pid=None)
                 write_manifest(run_dir, m)
-                copy_run(Path(dict(job.warm_from)[source["from"]]), run_dir)
+                return m
+            source, skipped = warm_start_source(job)
+            notes = [f"warm start: not from {why}" for why in skipped]
+            if source is not None:
+                # Named in the manifest (training not done) before the copy begins, so that
+                # a copy cut short is cleared on the next attempt.
+                m["warm_start"] = source
+                m["train"]["done"] = False
+                write_manifest(run_dir, m)
+                try:
+                    copy_run(Path(dict(job.warm_from)[source["from"]]), run_dir)
+                except OSError as exc:
+                    m.update(status="failed", error=f"warm start from {source['from']}: {exc}")
+                    write_manifest(run_dir, m)
+                    return m
+                notes.append(f"warm start: copied {source['from']}'s run "
+                             f"({source['rl_episodes']} RL episodes); --extend trains the rest")
+            if notes:
                 with (run_dir / "train.log").open("a") as log:
-                    log.write(f"\nwarm start: copied {source['from']}'s run "
-                              f"({source['rl_episodes']} RL episodes); --extend trains the rest\n")
+                    log.write("".join(f"\n{n}" for n in notes) + "\n")
         torch_threads, sim_threads = train_threads(run_dir, job.threads)
         cmd = train_command(trial, run_dir, torch_threads, sim_threads,
-                            extend=m.get("warm_start") is not None)
+                            extend=holds_shorter_run(run_dir, trial))
         ok, seconds, cpu = step("train", cmd, "train.log", torch_threads)
         _add_cpu(m["train"], cpu)
         m["train"]["seconds"] += seconds
