@@ -244,6 +244,38 @@ def test_extend_gives_the_run_trained_to_the_new_length(tmp_path, policy):
         Trainer(policy, tiny(*sets, "rl.episodes=32"), tmp_path / "none", extend=True)
 
 
+@pytest.mark.parametrize("killed_in", ["record_run_info", "_write_config"])
+def test_extend_killed_before_it_names_the_new_length_goes_on_alike(tmp_path, monkeypatch,
+                                                                   killed_in):
+    import json
+
+    import prl_rs.train.trainer as trainer_mod
+
+    sets = ["il.episodes=8", "il.epochs=1", "train.parallel_envs=8", "rl.updates_per_episode=1"]
+    long, short = tmp_path / "long", tmp_path / "short"
+    assert Trainer("prl", tiny(*sets, "rl.episodes=16"), long).run() == "done"
+    assert Trainer("prl", tiny(*sets, "rl.episodes=8"), short).run() == "done"
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        if killed_in == "record_run_info":
+            m.setattr(trainer_mod, "record_run_info", killed)
+        else:
+            m.setattr(Trainer, "_write_config", killed)
+        with pytest.raises(KeyboardInterrupt):
+            Trainer("prl", tiny(*sets, "rl.episodes=16"), short, extend=True)
+    assert Trainer("prl", tiny(*sets, "rl.episodes=16"), short, extend=True).run() == "done"
+    a = torch.load(long / "model.pt", weights_only=False)["state_dict"]
+    b = torch.load(short / "model.pt", weights_only=False)["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert read_log(long) == read_log(short)
+    assert (short / "model-rl8.pt").is_file()
+    info = json.loads((short / "run_info.json").read_text())
+    assert info["extensions"] == [{"rl_episodes_from": 8, "rl_episodes_to": 16}]
+
+
 def test_extend_after_a_short_last_round_warns(tmp_path):
     sets = ["il.episodes=8", "il.epochs=1", "train.parallel_envs=8", "rl.updates_per_episode=1"]
     assert Trainer("prl", tiny(*sets, "rl.episodes=12"), tmp_path).run() == "done"

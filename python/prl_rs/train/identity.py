@@ -71,7 +71,7 @@ def record_run_info(run_dir: Path, resumed: bool,
     if (here := environment()) not in environments:
         environments.append(here)
     extensions = list(info.get("extensions", []))
-    if extension is not None:
+    if extension is not None and extensions[-1:] != [extension]:  # not again after a kill
         extensions.append(extension)
     info = {"git_commit": info.get("git_commit", commit), "commits": commits,
             "environments": environments, **({"extensions": extensions} if extensions else {})}

@@ -206,10 +206,16 @@ class Trainer:
         self.agent.threads = self.act_threads  # rollouts and validation alike
         if self.track_predictor is not None:
             self.agent.track_predictor = predict_model.from_payload(self.track_predictor)
-        self._write_config()
         extension = None if self.extended_from is None else {
             "rl_episodes_from": self.extended_from, "rl_episodes_to": self.cfg["rl"]["episodes"]}
+        if extension is not None:
+            # The reopened run (phase "rl") is saved before run_info.json records the
+            # extension and config.toml names the new length: killed anywhere in between,
+            # the next --extend finds it reopened and records the extension once.
+            self.start = time.perf_counter()
+            self.checkpoint()
         self.run_info = record_run_info(self.run_dir, self.resumed, extension)
+        self._write_config()
         self.warnings = hidden_state_warnings(self.cfg)
         for message in self.warnings:
             warnings.warn(message, stacklevel=2)
