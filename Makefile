@@ -47,8 +47,13 @@ check-env:
 	builds = sorted(p.name for p in so.parent.glob('_crowdsim.*.so')); \
 	sys.exit(0 if len(builds) == 1 else f'{so.parent} holds several builds {builds} and Python loads {so.name}: delete the stale one')"
 
+# The property tests (proptest) draw from a fixed seed here, so that a test run is the same
+# on every machine; `cargo test` alone (or PROPTEST_RNG_SEED=<n> make test) explores new
+# inputs, and a failure it finds is kept in tests/*.proptest-regressions.
+PROPTEST_RNG_SEED ?= 12
+
 test-rust:
-	cargo test
+	PROPTEST_RNG_SEED=$(PROPTEST_RNG_SEED) cargo test
 
 test-python: develop
 	$(PY) -m pytest -q

@@ -10,6 +10,8 @@ use crowdsim::orca::Line;
 use crowdsim::Vec2;
 use proptest::prelude::*;
 
+mod common;
+
 fn det(a: Vec2, b: Vec2) -> f64 {
     a.x * b.y - a.y * b.x
 }
@@ -257,7 +259,8 @@ proptest! {
             linear_program3(&lines, obst.len(), fail, radius, &mut r, &mut projected);
         }
         prop_assert!(r.x.is_finite() && r.y.is_finite());
-        prop_assert!(r.norm() <= radius * (1.0 + 1e-9));
+        let slack = common::speed_slack(&lines, obst.len(), radius, fail < lines.len());
+        prop_assert!(r.norm() <= radius + slack, "|r| {} > {} + {}", r.norm(), radius, slack);
         for l in &obst {
             prop_assert!(violation(l, r) <= 1e-6, "obstacle line violated by {}", violation(l, r));
         }

@@ -6,6 +6,8 @@ use crowdsim::orca::{compute_new_velocity, AgentState, Line, Obstacles, OrcaScra
 use crowdsim::Vec2;
 use proptest::prelude::*;
 
+mod common;
+
 fn agent(px: f64, py: f64, vx: f64, vy: f64) -> AgentState {
     AgentState {
         position: Vec2::new(px, py),
@@ -22,23 +24,6 @@ fn agent(px: f64, py: f64, vx: f64, vy: f64) -> AgentState {
 
 fn violation(l: &Line, v: Vec2) -> f64 {
     l.direction.x * (l.point.y - v.y) - l.direction.y * (l.point.x - v.x)
-}
-
-/// How far from the origin the lines linear_program3 builds can lie: each
-/// pair of agent lines meets at `p_i + (det(d_j, p_i - p_j) / det(d_i, d_j)) d_i`,
-/// which goes off towards infinity as the two become parallel (down to
-/// RVO_EPSILON), and obstacle lines are kept as they are.
-fn lp3_point_bound(lines: &[Line], num_obstacle_lines: usize) -> f64 {
-    let det = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
-    let mut bound = lines.iter().map(|l| l.point.norm()).fold(0.0, f64::max);
-    for (i, li) in lines.iter().enumerate().skip(num_obstacle_lines) {
-        for lj in &lines[num_obstacle_lines..i] {
-            let d = det(li.direction, lj.direction).abs().max(1e-5);
-            let t = det(lj.direction, li.point - lj.point).abs() / d;
-            bound = bound.max(li.point.norm() + t);
-        }
-    }
-    bound
 }
 
 fn velocities(agents: &[AgentState], obstacles: &Obstacles, dt: f64) -> Vec<Vec2> {
@@ -279,19 +264,11 @@ proptest! {
         for i in 0..agents.len() {
             let v = compute_new_velocity(i, &agents, &obstacles, dt, &mut scratch);
             prop_assert!(v.x.is_finite() && v.y.is_finite(), "agent {} got {:?}", i, v);
-            // On the max-speed circle up to rounding. linear_program1 puts a point
-            // on it from |p|^2 and (p.d)^2, so the rounding of |v|^2 grows with
-            // eps |p|^2: negligible for ORCA's own lines, but linear_program3's lines
-            // through two nearly parallel lines lie far out (RVO2 computes the same,
-            // in single precision). A case recorded in the regressions file is 1.4e-9
-            // over, its lines as far out as 3500 times the radius.
+            // Within max speed up to rounding, which linear_program3 makes larger
+            // (common::speed_slack; a case in the regressions file is 1.4e-9 over).
             let r = agents[i].max_speed;
-            let far = if scratch.used_lp3 {
-                lp3_point_bound(&scratch.lines, scratch.num_obstacle_lines)
-            } else {
-                0.0
-            };
-            let slack = 1e-9 * r + 8.0 * f64::EPSILON * far * far / r;
+            let slack = common::speed_slack(&scratch.lines, scratch.num_obstacle_lines, r,
+                                            scratch.used_lp3);
             prop_assert!(v.norm() <= r + slack, "agent {}: |v| {} > {} + {}", i, v.norm(), r, slack);
             for l in &scratch.lines {
                 prop_assert!(l.point.x.is_finite() && l.point.y.is_finite());
