@@ -18,7 +18,9 @@ subprocesses).
 Profiles (env var ``PRL_FUZZ_PROFILE``): ``ci`` (default) runs a few thousand
 cases in seconds; ``long`` runs about 1.08 million (see docs/benchmarks.md,
 "Fuzzing", for the command and the last result). ``PRL_FUZZ_EXAMPLES=N``
-overrides the examples per test.
+overrides the examples per test. ``ci`` draws the same cases on every run
+(hypothesis's ``derandomize``), so that a test run is the same on every
+machine; ``long`` draws new ones.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ def fuzz(weight: float = 1.0) -> settings:
     theirs); ``weight`` scales the examples: fewer for costly tests, more for cheap ones."""
     return settings(
         max_examples=max(1, int(EXAMPLES * weight)),
+        derandomize=_profile == "ci",
         deadline=None,
         database=None,
         print_blob=True,
