@@ -613,7 +613,7 @@ def test_a_warm_start_needs_a_finished_source_with_the_trial_s_config(tmp_path):
                ("drifted", _finished_run(tmp_path / "c", trial, 12, "rl.lr=0.5")),
                ("whole", _finished_run(tmp_path / "d", trial, 8)))
     source, skipped = warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources))
-    assert source == {"from": "whole", "rl_episodes": 8, "commits": ["abc"]}
+    assert source == {"from": "whole", "rl_episodes": 8, "commits": ["abc"], "environments": None}
     assert len(skipped) == 2 and "last round was short" in skipped[0]
     assert "differs in ['rl.lr']" in skipped[1]
     assert warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources[:3]))[0] is None
@@ -639,6 +639,16 @@ def test_a_job_waits_for_its_warm_start_source_to_finish_training(tmp_path):
     assert next_job(pending, [short]) is long  # trained, now evaluating: go
     pending = [Job(trials[LONG], str(tmp_path / "long"), 1, {}, ((SHORT, str(tmp_path / "x")),))]
     assert next_job(pending, []) is not None  # a source not in this run: nothing to wait for
+    # No wait for a job that has a run of its own, or whose longer source has trained.
+    busy = Job(trials[SHORT], str(tmp_path / "busy"), 1, {})
+    waiting = Job(trials[LONG], str(tmp_path / "long"), 1, {}, ((SHORT, str(tmp_path / "busy")),))
+    assert next_job([waiting], [busy]) is None
+    (tmp_path / "long").mkdir()
+    (tmp_path / "long" / "checkpoint.pt").write_text("")
+    assert next_job([waiting], [busy]) is waiting
+    fresh = Job(trials[LONG], str(tmp_path / "fresh"), 1, {},
+                (("longer-source", str(source)), (SHORT, str(tmp_path / "busy"))))
+    assert next_job([fresh], [busy]) is fresh
 
 
 def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
@@ -652,6 +662,7 @@ def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
     m = read_manifest(warm / "trials" / LONG)
     assert m["status"] == "done" and m["warm_start"]["from"] == SHORT
     assert m["warm_start"]["rl_episodes"] == 16 and m["warm_start"]["commits"]
+    assert m["warm_start"]["environments"]
     assert "warm_start" not in read_manifest(cold / "trials" / LONG)
     log = (warm / "trials" / LONG / "train.log").read_text()
     assert "--extend" in log and "--resume" not in log

@@ -130,15 +130,30 @@ def _trained(run_dir: Path) -> bool:
                 and (run_dir / "config.toml").is_file())
 
 
+def _waits(job: Job, active: set[str]) -> bool:
+    """Whether a job should wait for a warm start's source: it has no run of its own yet,
+    and its longest source that has trained or will train in this run has not trained yet."""
+    run_dir = Path(job.run_dir)
+    m = read_manifest(run_dir)
+    if (run_dir / "checkpoint.pt").exists() or (m and m.get("train", {}).get("done")):
+        return False  # it resumes (or evaluates) its own run
+    for source_id, source_dir in job.warm_from:  # longest first
+        if _trained(Path(source_dir)):
+            return False
+        if source_id in active:
+            return True
+    return False
+
+
 def next_job(pending: list[Job], running: Iterable[Job]) -> Job | None:
     """Take the first pending job that is not waiting for a warm start, or None. A job
-    waits while one of its sources is a job of this run (pending or running) that has not
-    finished training: started now it would train from the start, and waiting for the
-    source ends no later, since what is left after the source is less than what they share."""
+    waits while the source it would copy is a job of this run (pending or running) that has
+    not finished training: started now it would train the shared episodes again, while
+    the wait is for a part of the very work the copy saves."""
     running = list(running)
     active = {j.trial.id for j in (*pending, *running)}
     for i, job in enumerate(pending):
-        if not any(sid in active and not _trained(Path(sdir)) for sid, sdir in job.warm_from):
+        if not _waits(job, active):
             return pending.pop(i)
     # Sources only run ahead of what waits for them, so something runs; if not, never stall.
     return None if running or not pending else pending.pop(0)
@@ -186,8 +201,10 @@ def warm_start_source(job: Job) -> tuple[dict[str, Any] | None, list[str]]:
                            "before a config or default changed?)")
         else:
             info = src / "run_info.json"
-            commits = json.loads(info.read_text()).get("commits") if info.is_file() else None
-            return {"from": source_id, "rl_episodes": episodes, "commits": commits}, skipped
+            run_info = json.loads(info.read_text()) if info.is_file() else {}
+            return {"from": source_id, "rl_episodes": episodes,
+                    "commits": run_info.get("commits"),
+                    "environments": run_info.get("environments")}, skipped
     return None, skipped
 
 

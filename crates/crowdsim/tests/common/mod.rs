@@ -54,10 +54,12 @@ pub fn place_robot(env: &mut BatchEnv, index: usize, p: Vec2, goal: Vec2) {
 ///
 /// linear_program1 puts a point on the circle from |p|^2 and (p.d)^2, so the
 /// rounding of |v|^2 grows as eps |p|^2: negligible for ORCA's own lines. The
-/// lines linear_program3 builds (`lp3`) pass through the meeting point of two
-/// agent lines, `p_i + (det(d_j, p_i - p_j) / det(d_i, d_j)) d_i`, which goes
-/// far out as the two become parallel (down to RVO_EPSILON, 1e-5); obstacle
-/// lines are kept as they are. RVO2 computes the same, in single precision.
+/// lines linear_program3 builds (`lp3`) are the obstacle lines as they are and,
+/// per pair of agent lines, one through their meeting point
+/// `p_i + (det(d_j, p_i - p_j) / det(d_i, d_j)) d_i`, which goes far out as the
+/// two become parallel; within RVO_EPSILON (1e-5) of parallel LP3 skips a pair
+/// that points the same way and takes the midpoint of an opposite one, as here.
+/// RVO2 computes the same, in single precision.
 pub fn speed_slack(lines: &[Line], num_obstacle_lines: usize, radius: f64, lp3: bool) -> f64 {
     let det = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
     let mut far: f64 = 0.0;
@@ -65,8 +67,16 @@ pub fn speed_slack(lines: &[Line], num_obstacle_lines: usize, radius: f64, lp3: 
         far = lines.iter().map(|l| l.point.norm()).fold(0.0, f64::max);
         for (i, li) in lines.iter().enumerate().skip(num_obstacle_lines) {
             for lj in &lines[num_obstacle_lines..i] {
-                let d = det(li.direction, lj.direction).abs().max(1e-5);
-                far = far.max(li.point.norm() + det(lj.direction, li.point - lj.point).abs() / d);
+                let d = det(li.direction, lj.direction);
+                let point = if d.abs() <= 1e-5 {
+                    if li.direction.dot(&lj.direction) > 0.0 {
+                        continue;
+                    }
+                    0.5 * (li.point + lj.point)
+                } else {
+                    li.point + (det(lj.direction, li.point - lj.point) / d) * li.direction
+                };
+                far = far.max(point.norm());
             }
         }
     }
