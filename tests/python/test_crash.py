@@ -8,7 +8,6 @@ inside an imitation epoch, between imitation checkpoints, after an RL rollout
 and inside an RL round's gradient steps.
 """
 
-import csv
 import os
 import signal
 import subprocess
@@ -16,7 +15,7 @@ import sys
 
 import torch
 
-from prl_rs.train.runlog import TIMING_COLUMNS
+from runlogs import read_log
 
 SETS = [
     "train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
@@ -40,11 +39,6 @@ def train(out, kill_at=None):
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
 
 
-def log_rows(run):
-    with open(run / "log.csv", newline="") as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
-
-
 def test_sigkill_anywhere_then_resume_gives_the_uninterrupted_run(tmp_path):
     ref, crashed = tmp_path / "ref", tmp_path / "crashed"
     done = train(ref)
@@ -58,6 +52,6 @@ def test_sigkill_anywhere_then_resume_gives_the_uninterrupted_run(tmp_path):
     a = torch.load(ref / "model.pt", weights_only=False)["state_dict"]
     b = torch.load(crashed / "model.pt", weights_only=False)["state_dict"]
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-    assert log_rows(ref) == log_rows(crashed)
-    phases = [r["phase"] for r in log_rows(crashed)]
+    assert read_log(ref) == read_log(crashed)
+    phases = [r["phase"] for r in read_log(crashed)]
     assert phases.count("il") == 3 and phases.count("il_train") == 4 and phases.count("rl") == 3

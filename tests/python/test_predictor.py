@@ -2,7 +2,6 @@
 it predicts, the lookahead with given positions, its config, and a training run
 that uses it, resumes bit for bit and evaluates."""
 
-import csv
 import json
 import os
 import signal
@@ -24,8 +23,8 @@ from prl_rs.predict.__main__ import main as predict_main
 from prl_rs.predict.model import TrackPredictor, build, constant_velocity_next
 from prl_rs.train import faults
 from prl_rs.train.config import build_config, read_toml
-from prl_rs.train.runlog import TIMING_COLUMNS
 from prl_rs.train.trainer import Trainer
+from runlogs import read_log
 
 BASE = [
     "train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
@@ -36,12 +35,6 @@ RUN = ["rl.predictor=learned", "il.episodes=16", "il.parallel_envs=8", "il.epoch
        "rl.updates_per_episode=2", "rl.target_update_episodes=8",
        "rl.epsilon_decay_episodes=24", "validation.every_episodes=16", "validation.episodes=4",
        "predictor.epochs=2", "predictor.heldout=0.25"]
-
-
-def read_log(run_dir):
-    with open(run_dir / "log.csv", newline="") as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS}
-                for r in csv.DictReader(f)]
 
 
 def tiny(*sets):

@@ -4,7 +4,6 @@ The trials here are tiny (1 human, a few episodes, 4 test cases); most of
 their time is the start-up of the trainer and evaluator subprocesses.
 """
 
-import csv
 import json
 import os
 import shutil
@@ -38,7 +37,7 @@ from prl_rs.sweep.trial import (
     thread_env,
     warm_start_source,
 )
-from prl_rs.train.runlog import TIMING_COLUMNS
+from runlogs import read_log
 
 TINY = """
 name = "tiny"
@@ -94,12 +93,6 @@ def summary_rows(sweep_dir):
     sets = json.loads((sweep_dir / "summary.json").read_text())["eval_sets"]
     return {name: [{k: v for k, v in row.items() if k != "git_commits"} for row in es["rows"]]
             for name, es in sets.items()}
-
-
-def read_log(run_dir):
-    """log.csv rows without the timing columns."""
-    with open(run_dir / "log.csv", newline="") as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
 
 
 def weights(sweep_dir, tid):

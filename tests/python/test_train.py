@@ -13,8 +13,8 @@ from prl_rs.policies.networks import make_network
 from prl_rs.train import rollout
 from prl_rs.train.__main__ import main
 from prl_rs.train.config import build_config
-from prl_rs.train.runlog import TIMING_COLUMNS
 from prl_rs.train.trainer import Trainer, epsilon_at, evaluate_agent, make_env
+from runlogs import read_log
 
 BASE = [
     "train.progress=false", "train.torch_threads=1", "train.sim_threads=1",
@@ -25,13 +25,6 @@ BASE = [
 def tiny(*sets):
     cfg, _ = build_config("quick", BASE + list(sets))
     return cfg
-
-
-def read_log(run_dir):
-    """log.csv rows without the timing columns."""
-    with open(run_dir / "log.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
 
 
 # ---- config and CLI ------------------------------------------------------------

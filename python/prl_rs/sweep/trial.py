@@ -164,14 +164,14 @@ def _config_differences(trial: Trial, saved: dict[str, Any]) -> list[str]:
     but for rl.episodes, the thread counts (a warm start keeps the source's) and what
     --resume ignores: a source trained before a config or default changed shows here."""
     from prl_rs.evaluate.config import resolve_env_config
-    from prl_rs.train.config import RUN_CONTROL, build_config, differences, stored
+    from prl_rs.train.config import build_config, resume_differences
 
     cfg, _ = build_config(trial.config, trial.train_sets(), trial.seed)
     cfg["env"] = resolve_env_config(cfg["env"])
     saved = dict(saved)
     policy = saved.pop("policy", {}).get("name")
-    ignore = RUN_CONTROL | {"rl.episodes", "train.torch_threads", "train.sim_threads"}
-    return (["policy"] if policy != trial.policy else []) + differences(saved, stored(cfg), ignore)
+    threads = {"train.torch_threads", "train.sim_threads"}
+    return (["policy"] if policy != trial.policy else []) + resume_differences(saved, cfg, threads)
 
 
 def warm_start_source(job: Job) -> tuple[dict[str, Any] | None, list[str]]:

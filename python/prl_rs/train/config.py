@@ -464,6 +464,14 @@ def build_config(
     return cfg, label
 
 
+def resume_differences(saved: dict[str, Any], cfg: dict[str, Any],
+                       ignore: set[str] = frozenset()) -> list[str]:
+    """Keys in which a run's config.toml (``saved``, without its [policy]) differs from what
+    the trainer writes for ``cfg`` (its env resolved) that --resume refuses, less ``ignore``:
+    all but RUN_CONTROL and rl.episodes (which only --extend may raise, checked on its own)."""
+    return differences(saved, stored(cfg), RUN_CONTROL | {"rl.episodes"} | set(ignore))
+
+
 def differences(a: dict[str, Any], b: dict[str, Any], ignore: set[str]) -> list[str]:
     """Dotted keys whose values differ between two configs."""
     out = []

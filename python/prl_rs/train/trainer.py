@@ -62,7 +62,7 @@ from prl_rs.predict import data as predict_data
 from prl_rs.predict import fit as predict_fit
 from prl_rs.predict import model as predict_model
 from prl_rs.train import faults, rollout
-from prl_rs.train.config import RUN_CONTROL, differences, read_toml, stored
+from prl_rs.train.config import read_toml, resume_differences, stored
 from prl_rs.train.identity import record_run_info
 from prl_rs.train.memory import ReplayMemory
 from prl_rs.train.motion import observed_velocities
@@ -239,7 +239,7 @@ class Trainer:
             raise ValueError(
                 f"--resume: the run dir holds policy {saved_policy!r}, not {self.policy!r}"
             )
-        diff = differences(saved, stored(self.cfg), RUN_CONTROL | {"rl.episodes"})
+        diff = resume_differences(saved, self.cfg)
         if diff:
             raise ValueError(f"--resume: config differs from the run's config.toml in {diff}")
         before, now = saved.get("rl", {}).get("episodes"), self.cfg["rl"]["episodes"]
