@@ -31,6 +31,7 @@ from prl_rs.sweep.trial import (
     _run,
     clear_run,
     copy_run,
+    held_jobs,
     holds_shorter_run,
     next_job,
     read_manifest,
@@ -623,12 +624,14 @@ def test_a_job_waits_for_its_warm_start_source_to_finish_training(tmp_path):
     long = Job(trials[LONG], str(tmp_path / "long"), 1, {}, ((SHORT, str(source)),))
     pending = [long]
     assert next_job(pending, [short]) is None and pending == [long]  # the source trains
+    assert held_jobs(pending, [short]) == [(long, SHORT)]  # what the display names
     pending = [long, short]
     assert next_job(pending, []) is short and pending == [long]  # sources go first
     source.mkdir()
     (source / "trial.json").write_text(json.dumps({"train": {"done": True}}))
     (source / "config.toml").write_text("")
     (source / "checkpoint.pt").write_text("")
+    assert held_jobs(pending, [short]) == []
     assert next_job(pending, [short]) is long  # trained, now evaluating: go
     pending = [Job(trials[LONG], str(tmp_path / "long"), 1, {}, ((SHORT, str(tmp_path / "x")),))]
     assert next_job(pending, []) is not None  # a source not in this run: nothing to wait for
@@ -644,12 +647,15 @@ def test_a_job_waits_for_its_warm_start_source_to_finish_training(tmp_path):
     assert next_job([fresh], [busy]) is fresh
 
 
-def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path):
+def test_a_warm_started_trial_equals_the_trial_trained_from_the_start(tmp_path, capsys):
     f = write_sweep(tmp_path, WARM)
     warm, cold = tmp_path / "warm", tmp_path / "cold"
     # Two at a time: the 32-episode trial waits for the 16-episode one to finish training.
     assert main(["run", str(f), "--out", str(warm), "--parallel", "2", "--cpus-per-trial", "1",
                  "--no-progress"]) == 0
+    # The held trial is named once, with what it waits for (the slot it leaves is idle).
+    said = capsys.readouterr().out.replace("\n", "")
+    assert said.count(f"hold {LONG}: it warm-starts from {SHORT}") == 1
     assert main(["run", str(f), "--out", str(cold), "--cpus", "1", "--no-progress",
                  "--only", LONG, "--no-warm-start"]) == 0
     m = read_manifest(warm / "trials" / LONG)

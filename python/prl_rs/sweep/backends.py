@@ -2,9 +2,10 @@
 ``ray`` (one Ray task per trial, reserving its CPU share with ``num_cpus``).
 
 A backend knows how many CPUs it has (``cpus``) and runs jobs with
-``run(jobs, on_start, on_result, tick)``: ``on_start(job)`` when a trial is
-handed out, ``on_result(job, manifest)`` as each one ends, ``tick()`` about
-once a second (the progress display). Both run the same
+``run(jobs, on_start, on_result, tick, on_hold)``: ``on_start(job)`` when a
+trial is handed out, ``on_result(job, manifest)`` as each one ends, ``tick()``
+about once a second (the progress display), ``on_hold(job, source_id)`` for
+each pending trial held back for its warm start's source. Both run the same
 :func:`prl_rs.sweep.trial.run_trial`, and both hand jobs out in order but for
 those that wait for a warm start's source (:func:`prl_rs.sweep.trial.next_job`).
 """
@@ -16,7 +17,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import Any
 
 from prl_rs.sweep import trial as trial_mod
-from prl_rs.sweep.trial import Job, next_job, read_manifest, run_trial
+from prl_rs.sweep.trial import Job, held_jobs, next_job, read_manifest, run_trial
 
 RAY_MISSING = ('the ray backend needs Ray, an optional dependency: pip install ".[sweep]" '
                '(or pip install "ray>=2.9")')
@@ -35,6 +36,12 @@ def _crashed(job: Job, error: str) -> dict[str, Any]:
     return m
 
 
+def _report_held(pending: list[Job], running, on_hold) -> None:
+    if on_hold is not None and pending:
+        for job, source_id in held_jobs(pending, running):
+            on_hold(job, source_id)
+
+
 class LocalBackend:
     """Trials in threads of this process, each waiting on its subprocesses."""
 
@@ -50,7 +57,7 @@ class LocalBackend:
     def __exit__(self, *exc):
         return False
 
-    def run(self, jobs: list[Job], on_start, on_result, tick) -> None:
+    def run(self, jobs: list[Job], on_start, on_result, tick, on_hold=None) -> None:
         pending = list(jobs)
         trial_mod.STOP.clear()
         with ThreadPoolExecutor(max_workers=self.parallel) as pool:
@@ -63,6 +70,7 @@ class LocalBackend:
                             break
                         on_start(job)
                         running[pool.submit(run_trial, job)] = job
+                    _report_held(pending, running.values(), on_hold)
                     done, _ = wait(running, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
                         job = running.pop(fut)
@@ -109,7 +117,7 @@ class RayBackend:
             self.ray.shutdown()
         return False
 
-    def run(self, jobs: list[Job], on_start, on_result, tick) -> None:
+    def run(self, jobs: list[Job], on_start, on_result, tick, on_hold=None) -> None:
         ray = self.ray
         remote = ray.remote(run_trial)
         pending = list(jobs)
@@ -122,6 +130,7 @@ class RayBackend:
                         break
                     on_start(job)
                     running[remote.options(num_cpus=job.threads).remote(job)] = job
+                _report_held(pending, running.values(), on_hold)
                 done, _ = ray.wait(list(running), num_returns=1, timeout=1.0)
                 for ref in done:
                     job = running.pop(ref)

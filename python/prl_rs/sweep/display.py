@@ -47,6 +47,7 @@ class Display:
         self.total = total
         self.since = time.time()
         self.tasks: dict[str, tuple[Job, int | None]] = {}
+        self.held: set[str] = set()
         self.progress = Progress(TextColumn("{task.description}"), BarColumn(),
                                  MofNCompleteColumn(), TimeElapsedColumn(),
                                  console=console, disable=not self.live)
@@ -78,6 +79,14 @@ class Display:
         self.progress.update(self.overall, description=self._summary())
         if not self.live:
             self._say(f"start {job.trial.id} ({job.threads} threads)")
+
+    def hold(self, job: Job, source_id: str) -> None:
+        """Say once that a trial waits for its warm start's source (else an idle slot
+        goes unexplained)."""
+        if job.trial.id not in self.held:
+            self.held.add(job.trial.id)
+            self._say(f"hold {job.trial.id}: it warm-starts from {source_id}, "
+                      "which has not finished training")
 
     def result(self, job: Job, m: dict) -> None:
         _, task = self.tasks.pop(job.trial.id)

@@ -174,7 +174,7 @@ def run_sweep(sweep: Sweep, out: Path, *, backend: str = "local", parallel: int 
             # (after the backend: ray.init installs its own SIGTERM handler)
             with _sigterm_as_interrupt(), \
                     Display(len(chosen), n_done, console, live) as display:
-                runner.run(jobs, display.start, on_result, display.tick)
+                runner.run(jobs, display.start, on_result, display.tick, display.hold)
 
         # 4. The summary of everything finished so far.
         s = summary.build(out)

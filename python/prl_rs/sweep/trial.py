@@ -130,19 +130,26 @@ def _trained(run_dir: Path) -> bool:
                 and (run_dir / "config.toml").is_file())
 
 
-def _waits(job: Job, active: set[str]) -> bool:
-    """Whether a job should wait for a warm start's source: it has no run of its own yet,
-    and its longest source that has trained or will train in this run has not trained yet."""
+def _waiting_for(job: Job, active: set[str]) -> str | None:
+    """The warm start's source a job should wait for, or None: it has no run of its own
+    yet, and its longest source that has trained or will train in this run has not
+    trained yet."""
+    if not job.warm_from:
+        return None
     run_dir = Path(job.run_dir)
     m = read_manifest(run_dir)
     if (run_dir / "checkpoint.pt").exists() or (m and m.get("train", {}).get("done")):
-        return False  # it resumes (or evaluates) its own run
+        return None  # it resumes (or evaluates) its own run
     for source_id, source_dir in job.warm_from:  # longest first
         if _trained(Path(source_dir)):
-            return False
+            return None
         if source_id in active:
-            return True
-    return False
+            return source_id
+    return None
+
+
+def _active(pending: Iterable[Job], running: Iterable[Job]) -> set[str]:
+    return {j.trial.id for j in (*pending, *running)}
 
 
 def next_job(pending: list[Job], running: Iterable[Job]) -> Job | None:
@@ -151,12 +158,20 @@ def next_job(pending: list[Job], running: Iterable[Job]) -> Job | None:
     not finished training: started now it would train the shared episodes again, while
     the wait is for a part of the very work the copy saves."""
     running = list(running)
-    active = {j.trial.id for j in (*pending, *running)}
+    active = _active(pending, running)
     for i, job in enumerate(pending):
-        if not _waits(job, active):
+        if _waiting_for(job, active) is None:
             return pending.pop(i)
     # Sources only run ahead of what waits for them, so something runs; if not, never stall.
     return None if running or not pending else pending.pop(0)
+
+
+def held_jobs(pending: list[Job], running: Iterable[Job]) -> list[tuple[Job, str]]:
+    """The pending jobs that wait for a warm start's source, each with that source's id
+    (what the display names, so that an idle slot is explained)."""
+    active = _active(pending, running)
+    held = [(job, _waiting_for(job, active)) for job in pending]
+    return [(job, source) for job, source in held if source is not None]
 
 
 def _config_differences(trial: Trial, saved: dict[str, Any]) -> list[str]:
