@@ -611,10 +611,15 @@ def test_a_warm_start_needs_a_finished_source_with_the_trial_s_config(tmp_path):
     assert len(skipped) == 2 and "last round was short" in skipped[0]
     assert "differs in ['rl.lr']" in skipped[1]
     assert warm_start_source(Job(trial, str(tmp_path / "t"), 1, {}, sources[:3]))[0] is None
-    # A run dir holding the copy is extended; one at the trial's own length is resumed.
+    # A run dir holding the copy is extended; one at the trial's own length is resumed, and
+    # so is the trial's own shorter run (no warm start named: --resume refuses it, clearly).
+    assert not holds_shorter_run(tmp_path / "d", trial)
+    (tmp_path / "d" / "trial.json").write_text(json.dumps({"warm_start": source}))
     assert holds_shorter_run(tmp_path / "d", trial)
     assert not holds_shorter_run(tmp_path / "t", trial)
-    assert not holds_shorter_run(Path(_finished_run(tmp_path / "e", trial, 32)), trial)
+    longer = Path(_finished_run(tmp_path / "e", trial, 32))
+    (longer / "trial.json").write_text(json.dumps({"warm_start": source}))
+    assert not holds_shorter_run(longer, trial)
 
 
 def test_a_job_waits_for_its_warm_start_source_to_finish_training(tmp_path):

@@ -224,10 +224,14 @@ def warm_start_source(job: Job) -> tuple[dict[str, Any] | None, list[str]]:
 
 
 def holds_shorter_run(run_dir: Path, trial: Trial) -> bool:
-    """run_dir holds a checkpoint of a run with fewer RL episodes than the trial's: a warm
-    start's copy (or its extension, killed before the new length was written)."""
+    """run_dir holds a warm start's copy (its manifest names the source) with fewer RL
+    episodes than the trial's (or its extension, killed before the new length was
+    written). A trial's own run with fewer episodes (a shipped config changed under the
+    sweep dir) is resumed, and the trainer's --resume says how its config differs."""
     cfg_path = run_dir / "config.toml"
     if not ((run_dir / "checkpoint.pt").is_file() and cfg_path.is_file()):
+        return False
+    if "warm_start" not in (read_manifest(run_dir) or {}):
         return False
     with cfg_path.open("rb") as f:
         episodes = tomllib.load(f).get("rl", {}).get("episodes")
