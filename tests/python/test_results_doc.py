@@ -499,6 +499,12 @@ def _means(r: dict) -> tuple[float, float, float]:
             m["nav_time_mean"]["mean"])
 
 
+def _mean_rates(r: dict) -> str:
+    """Success / collision / time means, as a cell."""
+    s, c, t = _means(r)
+    return f"{s:.3f} / {c:.3f} / {t:.2f} s"
+
+
 def _shortfalls(r: dict, success: float, collision: float, time: float) -> list[str]:
     """Each limit the row's three-seed means miss, said with both numbers."""
     s, c, t = _means(r)
@@ -509,15 +515,45 @@ def _shortfalls(r: dict, success: float, collision: float, time: float) -> list[
 
 def _pick_goal_row(rows: list[tuple[str, dict]], misses) -> tuple[str, dict]:
     """A row that meets every limit if there is one (a goal asks whether any row does), else
-    the best by success, then time."""
-    return max(rows, key=lambda wr: (not misses(wr[1]), _means(wr[1])[0], -_means(wr[1])[2]))
+    the best by success, then time. ``misses(sweep, row)`` lists the limits a row misses."""
+    return max(rows, key=lambda wr: (not misses(*wr), _means(wr[1])[0], -_means(wr[1])[2]))
+
+
+def memory_ablation(sweep: str, trial: str) -> Path:
+    """A sweep trial's ``evaluate --no-memory`` dir in results/memory-ablation/."""
+    return MEMORY / (f"{sweep}--{trial}" if sweep in PREFIXED_SWEEPS else trial)
+
+
+def _without_memory(sweep: str, r: dict) -> dict | None:
+    """The row's test means over its seeds under ``--no-memory``, shaped like a summary row's
+    "mean" (so that _shortfalls reads it); None unless every seed was evaluated so."""
+    paths = [memory_ablation(sweep, p["trial"]) / "metrics.json" for p in r["per_seed"]]
+    if not all(p.is_file() for p in paths):
+        return None
+    runs = [_metrics(p) for p in paths]
+    return {"mean": {k: {"mean": sum(m[k] for m in runs) / len(runs)}
+                     for k in ("success_rate", "collision_rate", "nav_time_mean")}}
+
+
+def _goal1_shortfalls(r: dict, without_memory: dict | None) -> list[str]:
+    """Goal 1's limits on the row's means; then, as the goal says the motion comes from the
+    network's memory, the row must miss a limit once its memory is taken away (else the
+    figures are met without it and say nothing of the memory)."""
+    miss = _shortfalls(r, 0.99, 0.01, 10.8)
+    if miss:
+        return miss
+    if without_memory is None:
+        return ["not evaluated with --no-memory on every seed"]
+    if not _shortfalls(without_memory, 0.99, 0.01, 10.8):
+        return ["inside every limit without its memory too, so the motion is not from it"]
+    return []
 
 
 def _goal_row(goal: str, asked: str, sweep: str, r: dict, figures: str, per_seed: str,
-              shortfalls: list[str], margin: str = "") -> list[str]:
+              shortfalls: list[str], margin: str = "", without_memory: str = "-") -> list[str]:
     met = ("yes" + (f", {margin}" if margin else "")) if not shortfalls else "no: " + "; ".join(shortfalls)
     return [goal, asked, sweep, PREDICTOR_LABEL[r["predictor"]], r["overrides"] or "-",
-            figures, per_seed, met]
+            figures, per_seed, without_memory, met]
 
 
 def goal_rows() -> list[list[str]]:
@@ -531,7 +567,7 @@ def goal_rows() -> list[list[str]]:
     seeds = lambda r: (", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]) + " success; "  # noqa: E731
                        + ", ".join(f"{p['nav_time_mean']:.2f}" for p in r["per_seed"]) + " s")
     rows = []
-    goal1_misses = lambda r: _shortfalls(r, 0.99, 0.01, 10.8)  # noqa: E731
+    goal1_misses = lambda w, r: _goal1_shortfalls(r, _without_memory(w, r))  # noqa: E731
     # 1b: goal 1's limits on the one lookahead whose motion the network's memory supplies:
     # not the goal as written (it names the static predictor), shown beside it for the steerer.
     for label, predictor in (("1. static lookahead, motion from memory", "static"),
@@ -540,8 +576,10 @@ def goal_rows() -> list[list[str]]:
         candidates = [(w, r) for w, r in test if r["predictor"] == predictor]
         if candidates:
             sweep, r = _pick_goal_row(candidates, goal1_misses)
-            rows.append(_goal_row(label, ">= 0.99 / <= 0.01 / <= 10.8 s", sweep, r, rates(r),
-                                  seeds(r), goal1_misses(r)))
+            nomem = _without_memory(sweep, r)
+            rows.append(_goal_row(label, ">= 0.99 / <= 0.01 / <= 10.8 s, and missed without memory",
+                                  sweep, r, rates(r), seeds(r), goal1_misses(sweep, r),
+                                  without_memory=_mean_rates(nomem) if nomem else "not evaluated"))
     fastest, fastest_time = _fastest_table1_row()
     if test:
         s, c, t = SARL_REFERENCE
@@ -555,7 +593,7 @@ def goal_rows() -> list[list[str]]:
                 miss.append(f"time {_means(r)[2]:.2f} s >= {limit:.2f} s ({by})")
             return miss
 
-        sweep, r = _pick_goal_row(test, goal2_misses)
+        sweep, r = _pick_goal_row(test, lambda w, r: goal2_misses(r))
         miss = goal2_misses(r)
         # the time bar is met by a margin that the seeds' spread may swamp: say both
         margin = (f"{limit - _means(r)[2]:.2f} s under {limit:.2f} s on the mean time "
@@ -567,7 +605,7 @@ def goal_rows() -> list[list[str]]:
     h10 = _three_seed_rows("h10")
     if h10:
         goal3_misses = lambda r: [f"success {_means(r)[0]:.3f} < 0.95"] * (_means(r)[0] < 0.95)  # noqa: E731
-        sweep, r = _pick_goal_row(h10, goal3_misses)
+        sweep, r = _pick_goal_row(h10, lambda w, r: goal3_misses(r))
         rows.append(_goal_row("3. 10 humans, trained on 5", ">= 0.95 success", sweep, r,
                               f"{_means(r)[0]:.3f} success",
                               ", ".join(f"{p['success_rate']:.3f}" for p in r["per_seed"]),
@@ -597,8 +635,21 @@ def test_a_goal_takes_a_row_that_meets_it_over_a_more_successful_one():
                          "nav_time_mean": {"mean": time}}}
     rows = [("a", row(1.0, 10.8)), ("b", row(0.998, 10.6)), ("c", row(0.998, 10.5))]
     by_time = lambda r: ["slow"] * (_means(r)[2] >= 10.7)  # noqa: E731
-    assert _pick_goal_row(rows, by_time)[0] == "c"
-    assert _pick_goal_row(rows, lambda r: ["missed"])[0] == "a"
+    assert _pick_goal_row(rows, lambda w, r: by_time(r))[0] == "c"
+    assert _pick_goal_row(rows, lambda w, r: ["missed"])[0] == "a"
+
+
+def test_goal_1_is_met_only_if_the_row_misses_it_without_its_memory():
+    def row(success, time):
+        return {"mean": {"success_rate": {"mean": success}, "collision_rate": {"mean": 0.0},
+                         "nav_time_mean": {"mean": time}}}
+    fast = row(0.996, 10.69)
+    assert _goal1_shortfalls(fast, row(0.66, 12.7)) == []
+    assert _goal1_shortfalls(fast, row(0.99, 10.71)) == [
+        "inside every limit without its memory too, so the motion is not from it"]
+    assert _goal1_shortfalls(fast, None) == ["not evaluated with --no-memory on every seed"]
+    # a row that misses the figures is judged on them alone
+    assert _goal1_shortfalls(row(0.993, 11.05), row(0.993, 11.10)) == ["time 11.05 s > 10.8 s"]
 
 
 def _markdown(cells: list[str], code: set[int]) -> str:
