@@ -560,7 +560,7 @@ def goal_rows() -> list[list[str]]:
     """Each of the issue's three goals against its best Belief-RL row with three seeds (goal 1
     among the static rows, and its limits again among the motion-head lookahead's rows; goal 3
     on the 10-human set): a row that meets the goal if any does, else the best by success
-    (then time); and whether the three-seed means meet it."""
+    (then time); and whether the three-seed means meet it (goal 1 also under --no-memory)."""
     test = _three_seed_rows("test")
     rates = lambda r: " / ".join(_pm(r["mean"][k], 3, d) for k, d in  # noqa: E731
                                  (("success_rate", 3), ("collision_rate", 3), ("nav_time_mean", 2))) + " s"
